@@ -1,0 +1,107 @@
+"""Sparse (and dense) Reacher and Half-Cheetah on Gymnasium's own MuJoCo models.
+
+The dynamics, observations and resets are Gymnasium's ``Reacher-v5`` and ``HalfCheetah-v5``
+unchanged; only the reward differs. Both models already have control ranges of [-1, 1], so the
+normalised action of rllab's ``NormalizedEnv`` is the physical one here.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.envs.mujoco.half_cheetah_v5 import HalfCheetahEnv
+from gymnasium.envs.mujoco.reacher_v5 import ReacherEnv
+
+from nnpolicy.envs.actions import checked_action
+
+REACHER_SUCCESS_DISTANCE = 0.04
+HALF_CHEETAH_SUCCESS_X = 5.0
+
+
+class SparseReacherEnv(ReacherEnv):
+    """## Description
+    Gymnasium's two-link Reacher with the paper's sparse reward.
+
+    ## Action space
+    ``Box(-1, 1, (2,))``: torques on the two joints (the model's control range).
+
+    ## Observation space
+    10 numbers, as ``Reacher-v5``: cos and sin of both joint angles, the target's x and y, both
+    joint velocities, and the x and y of fingertip minus target. The paper's older Gym Reacher had
+    11 (the always-zero z of that vector).
+
+    ## Rewards
+    ``sparse=True`` (default): 1.0 on a step that ends with the fingertip within 0.04 of the target,
+    else 0.0. ``sparse=False``: Gymnasium's dense reward (minus distance, minus the control penalty).
+    ``info`` carries ``distance``, ``is_success`` and Gymnasium's reward terms either way.
+
+    ## Starting state
+    Gymnasium's: joint angles and velocities jittered, target uniform in a disc of radius 0.2.
+
+    ## Episode end
+    Never terminated; truncated at 50 steps by registration.
+
+    ## Arguments
+    ``sparse`` plus every argument of ``ReacherEnv``.
+    """
+
+    def __init__(self, sparse: bool = True, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.sparse = sparse
+
+    def fingertip_distance(self) -> float:
+        """Distance from the fingertip to the target, in metres."""
+        vec = self.get_body_com("fingertip") - self.get_body_com("target")
+        return float(np.linalg.norm(vec))
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Advance one step; see the class docstring for the reward."""
+        action = checked_action(action, self.action_space)
+        observation, dense_reward, terminated, truncated, info = super().step(action)
+        distance = self.fingertip_distance()
+        success = distance <= REACHER_SUCCESS_DISTANCE
+        info.update(distance=distance, is_success=success, dense_reward=dense_reward)
+        reward = float(success) if self.sparse else float(dense_reward)
+        return observation, reward, terminated, truncated, info
+
+
+class SparseHalfCheetahEnv(HalfCheetahEnv):
+    """## Description
+    Gymnasium's Half-Cheetah with the paper's sparse reward: reach x >= 5.
+
+    ## Action space
+    ``Box(-1, 1, (6,))``: torques on the six joints (the model's control range).
+
+    ## Observation space
+    17 numbers, as ``HalfCheetah-v5`` (positions without the root x, then all velocities).
+
+    ## Rewards
+    ``sparse=True`` (default): 1.0 on a step that ends with the torso's x >= 5.0, else 0.0. The
+    torso's x is read from the root slide joint ``rootx`` (``qpos[0]``), which is the torso body's
+    origin; VIME read the torso's centre of mass, which differs from it by millimetres.
+    ``sparse=False``: Gymnasium's dense reward (forward velocity minus the control penalty).
+
+    ## Starting state
+    Gymnasium's: positions jittered by U(-0.1, 0.1), velocities by 0.1 N(0, 1).
+
+    ## Episode end
+    Never terminated; truncated at 1000 steps by registration (VIME used 500: pass
+    ``max_episode_steps=500`` to ``gymnasium.make``).
+
+    ## Arguments
+    ``sparse`` plus every argument of ``HalfCheetahEnv``.
+    """
+
+    def __init__(self, sparse: bool = True, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.sparse = sparse
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Advance one step; see the class docstring for the reward."""
+        action = checked_action(action, self.action_space)
+        observation, dense_reward, terminated, truncated, info = super().step(action)
+        success = bool(self.data.qpos[0] >= HALF_CHEETAH_SUCCESS_X)
+        info.update(is_success=success, dense_reward=dense_reward)
+        reward = float(success) if self.sparse else float(dense_reward)
+        return observation, reward, terminated, truncated, info

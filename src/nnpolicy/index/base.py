@@ -1,0 +1,38 @@
+"""The one small interface that every nearest-neighbour backend offers the policies."""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class NeighbourIndex(Protocol):
+    """Rows of keys, searched by Euclidean distance; rows are numbered in the order added."""
+
+    dim: int
+
+    def __len__(self) -> int:
+        """Number of stored keys."""
+        ...
+
+    def add(self, keys: np.ndarray) -> None:
+        """Append ``keys`` (n, dim)."""
+        ...
+
+    def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Squared distances and row numbers (both (b,)) of each query's nearest key."""
+        ...
+
+    def reset(self) -> None:
+        """Remove every key."""
+        ...
+
+
+def as_keys(array: np.ndarray, dim: int) -> np.ndarray:
+    """``array`` as a C-contiguous float32 (n, dim) matrix, the layout faiss needs."""
+    keys = np.ascontiguousarray(array, dtype=np.float32)
+    if keys.ndim != 2 or keys.shape[1] != dim:
+        raise ValueError(f"expected keys of shape (n, {dim}), got {keys.shape}")
+    return keys

@@ -1,0 +1,65 @@
+"""Exact nearest-neighbour search: faiss's flat L2 index, and a numpy reference to test it by."""
+
+from __future__ import annotations
+
+import faiss
+import numpy as np
+
+from nnpolicy.index.base import as_keys
+
+
+class FlatIndex:
+    """Exact search with ``faiss.IndexFlatL2`` (brute force in optimised BLAS)."""
+
+    def __init__(self, dim: int):
+        self.dim = dim
+        self._index = faiss.IndexFlatL2(dim)
+
+    def __len__(self) -> int:
+        return int(self._index.ntotal)
+
+    def add(self, keys: np.ndarray) -> None:
+        """Append ``keys``."""
+        self._index.add(as_keys(keys, self.dim))
+
+    def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest stored key of each query."""
+        if len(self) == 0:
+            raise ValueError("search in an empty index")
+        distances, rows = self._index.search(as_keys(queries, self.dim), 1)
+        return distances[:, 0], rows[:, 0].astype(np.int64)
+
+    def reset(self) -> None:
+        """Remove every key."""
+        self._index.reset()
+
+
+class BruteForceIndex:
+    """Exact search in plain numpy, in float64: the reference the other backends are tested by."""
+
+    def __init__(self, dim: int):
+        self.dim = dim
+        self._keys = np.zeros((0, dim))
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    def add(self, keys: np.ndarray) -> None:
+        """Append ``keys``."""
+        keys = np.asarray(keys, dtype=np.float64)
+        if keys.ndim != 2 or keys.shape[1] != self.dim:
+            raise ValueError(f"expected keys of shape (n, {self.dim}), got {keys.shape}")
+        self._keys = np.concatenate([self._keys, keys])
+
+    def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest stored key of each query (the first one on a tie)."""
+        if len(self) == 0:
+            raise ValueError("search in an empty index")
+        queries = np.asarray(queries, dtype=np.float64)
+        distances = ((queries[:, None, :] - self._keys[None, :, :]) ** 2).sum(axis=2)
+        rows = distances.argmin(axis=1)
+        return distances[np.arange(len(queries)), rows], rows
+
+    def reset(self) -> None:
+        """Remove every key."""
+        self._keys = np.zeros((0, self.dim))

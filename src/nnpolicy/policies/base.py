@@ -1,0 +1,311 @@
+"""What NN-1 and NN-2 share: the buffer, its index, the protocol, and saving.
+
+Subclasses say only how keys are derived from the buffer and how actions are retrieved.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.index import NeighbourIndex, make_index
+from nnpolicy.policies.buffer import Buffer
+from nnpolicy.policies.config import NNConfig
+from nnpolicy.policies.noise import episode_noise
+from nnpolicy.rollout.episodes import (
+    EVALUATE,
+    EVALUATE_SAVED,
+    TRAIN,
+    Episode,
+    plan_episode,
+    run_batch,
+)
+from nnpolicy.rollout.make import horizon, make_env
+
+METRIC_COLUMNS = (
+    "iteration",
+    "eval_success_rate",
+    "eval_return_mean",
+    "buffer_size",
+    "action_norm_mean",
+    "env_steps",
+    "wall_time_s",
+    "train_success_rate",
+    "buffer_episodes",
+)
+
+
+@dataclass(frozen=True)
+class EvaluationResult:
+    """Outcome of a set of evaluation episodes (noise off, buffer frozen)."""
+
+    success_rate: float
+    return_mean: float
+    action_norm_mean: float
+    episodes: int
+    steps: int
+
+
+class NNPolicy(ABC):
+    """A nearest-neighbour policy over a buffer of successful episodes (abstract)."""
+
+    kind: ClassVar[str]
+
+    def __init__(
+        self,
+        env: str | gym.Env[np.ndarray, np.ndarray],
+        config: NNConfig | None = None,
+        *,
+        env_kwargs: dict[str, Any] | None = None,
+    ):
+        self.config = config or NNConfig()
+        self.env_kwargs = dict(env_kwargs or {})
+        self.env_id = env if isinstance(env, str) else _env_id(env)
+        probe = self.make_env()
+        self.observation_size = int(probe.observation_space.shape[0])
+        self.action_space: gym.spaces.Box = probe.action_space  # type: ignore[assignment]
+        self.action_size = int(self.action_space.shape[0])
+        self.horizon = horizon(probe, self.config.action_repeat)
+        probe.close()
+        self.buffer = Buffer(self.observation_size, self.action_size)
+        self.index: NeighbourIndex = make_index(self.config.index, self.key_size)
+        self.iterations_done = 0
+        self.env_steps = 0
+        self._envs: list[gym.Env[np.ndarray, np.ndarray]] = []
+
+    # ----- what a subclass supplies -------------------------------------------------------
+    @property
+    @abstractmethod
+    def key_size(self) -> int:
+        """Length of a retrieval key."""
+
+    @abstractmethod
+    def keys(self, first_episode: int) -> np.ndarray:
+        """Keys of the buffer's episodes from ``first_episode`` on, in index row order."""
+
+    @abstractmethod
+    def buffer_units(self) -> int:
+        """What ``buffer_size`` counts (NN-1: episodes; NN-2: tuples)."""
+
+    @abstractmethod
+    def begin(self, first_observations: np.ndarray) -> Any:
+        """Retrieval state for a batch starting from ``first_observations``."""
+
+    @abstractmethod
+    def act(self, state: Any, observations: np.ndarray, step: int, rows: np.ndarray) -> np.ndarray:
+        """Retrieved actions for the batch rows ``rows`` at ``step``."""
+
+    # ----- environments -------------------------------------------------------------------
+    def make_env(self, sticky: float = 0.0) -> gym.Env[np.ndarray, np.ndarray]:
+        """A fresh copy of the policy's environment, with the protocol's wrappers."""
+        return make_env(
+            self.env_id,
+            self.env_kwargs,
+            action_repeat=self.config.action_repeat,
+            max_episode_steps=self.config.max_episode_steps,
+            sticky=sticky,
+        )
+
+    def _batch_envs(self, count: int) -> list[gym.Env[np.ndarray, np.ndarray]]:
+        while len(self._envs) < count:
+            self._envs.append(self.make_env())
+        return self._envs[:count]
+
+    # ----- the protocol -------------------------------------------------------------------
+    def _noise_fn(self, explore: bool) -> Callable[[np.random.Generator, int, int], np.ndarray]:
+        c = self.config
+        kind = c.noise if explore else "none"
+        return partial(episode_noise, kind, sigma=c.noise_sigma, theta=c.ou_theta, dt=c.ou_dt)
+
+    def run_episodes(
+        self,
+        count: int,
+        phase: int,
+        iteration: int,
+        *,
+        explore: bool,
+        envs: list[gym.Env[np.ndarray, np.ndarray]] | None = None,
+    ) -> list[Episode]:
+        """Run ``count`` episodes in batches; when exploring, grow the buffer after each batch."""
+        episodes: list[Episode] = []
+        width = self.config.batch_episodes
+        noise_fn = self._noise_fn(explore)
+        for first in range(0, count, width):
+            numbers = range(first, min(first + width, count))
+            batch_envs = envs[: len(numbers)] if envs is not None else self._batch_envs(len(numbers))
+            plans = [
+                plan_episode(self.config.seed, phase, iteration, n, steps=self.horizon,
+                             action_space=self.action_space, noise_fn=noise_fn)
+                for n in numbers
+            ]
+            retriever = self if len(self.index) > 0 else None
+            batch = run_batch(batch_envs, plans, retriever)
+            self.env_steps += sum(len(e.actions) for e in batch) * self.config.action_repeat
+            if explore:
+                self.store([e for e in batch if e.total_return >= self.config.threshold])
+            episodes.extend(batch)
+        return episodes
+
+    def store(self, episodes: list[Episode]) -> None:
+        """Add successful ``episodes`` to the buffer and index, evicting the oldest if full."""
+        if not episodes:
+            return
+        first_new = self.buffer.episodes
+        for episode in episodes:
+            self.buffer.add(episode.observations, episode.actions, episode.rewards)
+        limit = self.config.buffer_size
+        if limit is not None and self.buffer_units() > limit:
+            self._evict(limit)
+            self.rebuild_index()
+        else:
+            self.index.add(self.keys(first_new))
+
+    def _evict(self, limit: int) -> None:
+        per_episode = self._units_per_episode()
+        excess = self.buffer_units() - limit
+        drop = int(np.searchsorted(np.cumsum(per_episode), excess, side="left")) + 1
+        self.buffer.drop_oldest(min(drop, self.buffer.episodes))
+
+    def _units_per_episode(self) -> np.ndarray:
+        return np.ones(self.buffer.episodes, dtype=np.int64)
+
+    def rebuild_index(self) -> None:
+        """Re-key the whole buffer (after eviction or loading)."""
+        self.index.reset()
+        if self.buffer.episodes:
+            self.index.add(self.keys(0))
+
+    def learn(
+        self,
+        iterations: int,
+        callback: Callable[[dict[str, float]], None] | None = None,
+    ) -> NNPolicy:
+        """Run ``iterations`` more iterations of collect-then-evaluate; returns self.
+
+        ``callback`` receives each iteration's metrics (``METRIC_COLUMNS``) as it ends.
+        """
+        if int(iterations) != iterations or iterations < 0:
+            raise NNPolicyError(f"iterations must be a whole number >= 0, got {iterations}")
+        c = self.config
+        for _ in range(int(iterations)):
+            started = time.perf_counter()
+            iteration = self.iterations_done
+            train = self.run_episodes(c.train_episodes, TRAIN, iteration, explore=True)
+            result = self._evaluate(c.eval_episodes, EVALUATE, iteration)
+            self.iterations_done += 1
+            metrics = {
+                "iteration": self.iterations_done,
+                "eval_success_rate": result.success_rate,
+                "eval_return_mean": result.return_mean,
+                "buffer_size": self.buffer_units(),
+                "action_norm_mean": result.action_norm_mean,
+                "env_steps": self.env_steps,
+                "wall_time_s": time.perf_counter() - started,
+                "train_success_rate": _rate(train, c.threshold),
+                "buffer_episodes": self.buffer.episodes,
+            }
+            if callback is not None:
+                callback(metrics)
+        return self
+
+    def evaluate(self, episodes: int = 100, sticky: float = 0.0) -> EvaluationResult:
+        """Evaluate with noise off and the buffer frozen, optionally with sticky actions.
+
+        Episodes are drawn from a stream of their own, so repeated calls agree.
+        """
+        if int(episodes) != episodes or episodes < 1:
+            raise NNPolicyError(f"episodes must be a whole number >= 1, got {episodes}")
+        envs = [self.make_env(sticky=sticky) for _ in range(min(episodes, self.config.batch_episodes))]
+        steps_before = self.env_steps
+        result = self._evaluate(int(episodes), EVALUATE_SAVED, 0, envs=envs)
+        self.env_steps = steps_before  # evaluating a finished policy is not training experience
+        return result
+
+    def _evaluate(
+        self,
+        count: int,
+        phase: int,
+        iteration: int,
+        envs: list[gym.Env[np.ndarray, np.ndarray]] | None = None,
+    ) -> EvaluationResult:
+        if count == 0:
+            return EvaluationResult(float("nan"), float("nan"), float("nan"), 0, 0)
+        episodes = self.run_episodes(count, phase, iteration, explore=False, envs=envs)
+        return EvaluationResult(
+            success_rate=_rate(episodes, self.config.threshold),
+            return_mean=float(np.mean([e.total_return for e in episodes])),
+            action_norm_mean=float(np.mean([e.action_norm for e in episodes])),
+            episodes=len(episodes),
+            steps=sum(len(e.actions) for e in episodes),
+        )
+
+    # ----- one step at a time -------------------------------------------------------------
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: bool | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """The action for one observation, Stable-Baselines3 style.
+
+        ``state`` carries the episode so far (NN-1's retrieved episode and step, NN-2's state
+        history); pass None or ``episode_start=True`` on an episode's first step. The action is
+        the retrieved one (uniform random while the buffer is empty); ``deterministic=False``
+        adds Gaussian noise of ``noise_sigma``.
+        """
+        observation = np.asarray(observation, dtype=np.float64).reshape(1, -1)
+        if observation.shape[1] != self.observation_size:
+            raise NNPolicyError(
+                f"observation has {observation.shape[1]} numbers, expected {self.observation_size}"
+            )
+        rng = np.random.default_rng()
+        if len(self.index) == 0:
+            return rng.uniform(self.action_space.low, self.action_space.high), state
+        if state is None or episode_start:
+            state = (self.begin(observation), 0)
+        batch_state, step = state
+        action = self.act(batch_state, observation, step, np.zeros(1, dtype=np.int64))[0]
+        if not deterministic:
+            action = action + self.config.noise_sigma * rng.standard_normal(self.action_size)
+        action = np.clip(action, self.action_space.low, self.action_space.high)
+        return action, (batch_state, step + 1)
+
+    # ----- saving ---------------------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        """Write the policy to the folder ``path`` (plain JSON and an .npz without pickle)."""
+        from nnpolicy.policies.storage import save_policy
+
+        return save_policy(self, Path(path))
+
+    @classmethod
+    def load(cls, path: str | Path, env: str | None = None) -> NNPolicy:
+        """Load a saved policy, checking it against ``env`` (default: the env it was saved with)."""
+        from nnpolicy.policies.storage import load_policy
+
+        policy = load_policy(Path(path), env_id=env)
+        if cls is not NNPolicy and not isinstance(policy, cls):
+            raise NNPolicyError(f"{path} holds an {policy.kind} policy, not {cls.kind}")
+        return policy
+
+
+def _rate(episodes: list[Episode], threshold: float) -> float:
+    return float(np.mean([e.total_return >= threshold for e in episodes])) if episodes else 0.0
+
+
+def _env_id(env: gym.Env[Any, Any]) -> str:
+    if env.spec is None:
+        raise NNPolicyError(
+            "the environment has no registered spec; register it with gymnasium.register and "
+            "pass its id, so that the policy can make copies for batched collection"
+        )
+    return env.spec.id

@@ -1,0 +1,66 @@
+"""NN-2: at every step, take the action of the nearest stored state history."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from nnpolicy.policies.base import NNPolicy
+
+
+def state_histories(observations: np.ndarray, history: int) -> np.ndarray:
+    """Each step's state history: the ``history`` observations up to it, oldest first.
+
+    Before an episode has ``history`` observations, its first observation fills the missing ones.
+    ``observations`` (L, obs) gives (L, history * obs).
+    """
+    steps = len(observations)
+    rows = np.maximum(np.arange(steps)[:, None] + np.arange(1 - history, 1)[None, :], 0)
+    return observations[rows].reshape(steps, -1)
+
+
+class NN2(NNPolicy):
+    """NN-2 of the paper: a (state history, action, return-to-go) tuple for every stored step.
+
+    The state history is the current observation with the ``history - 1`` before it (the paper
+    used 4). The goal the paper lists in the tuple is part of the observation in every task here
+    (Reacher observes its target), so it needs no field of its own. The return-to-go of every
+    tuple is kept (``buffer.returns_to_go()``) but, as in the paper, not used for retrieval.
+    """
+
+    kind: ClassVar[str] = "nn2"
+
+    @property
+    def key_size(self) -> int:
+        """History length times observation size."""
+        return self.config.history * self.observation_size
+
+    def keys(self, first_episode: int) -> np.ndarray:
+        """State histories of every step of episodes ``first_episode`` on."""
+        starts, lengths = self.buffer.starts, self.buffer.lengths
+        observations = self.buffer.observations
+        parts = [
+            state_histories(observations[start : start + length], self.config.history)
+            for start, length in zip(starts[first_episode:], lengths[first_episode:], strict=True)
+        ]
+        return np.concatenate(parts) if parts else np.zeros((0, self.key_size))
+
+    def buffer_units(self) -> int:
+        """NN-2's buffer size counts tuples (steps)."""
+        return self.buffer.steps
+
+    def _units_per_episode(self) -> np.ndarray:
+        return self.buffer.lengths
+
+    def begin(self, first_observations: np.ndarray) -> np.ndarray:
+        """State histories (b, history, obs), filled with each first observation."""
+        return np.repeat(first_observations[:, None, :], self.config.history, axis=1)
+
+    def act(self, state: np.ndarray, observations: np.ndarray, step: int, rows: np.ndarray) -> np.ndarray:
+        """Push ``observations`` into the histories of ``rows`` and retrieve their actions."""
+        if step > 0:
+            state[rows, :-1] = state[rows, 1:]
+            state[rows, -1] = observations
+        _, tuples = self.index.search(state[rows].reshape(len(rows), -1))
+        return self.buffer.actions[tuples]

@@ -1,0 +1,76 @@
+"""Building the environments a policy runs on, with the checks a user deserves."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.wrappers import StickyAction
+
+import nnpolicy.envs  # noqa: F401  registers the nnpolicy/ tasks
+from nnpolicy.envs import ActionRepeat
+from nnpolicy.errors import NNPolicyError
+
+
+def make_env(
+    env_id: str,
+    env_kwargs: dict[str, Any] | None = None,
+    *,
+    action_repeat: int = 1,
+    max_episode_steps: int | None = None,
+    sticky: float = 0.0,
+) -> gym.Env[np.ndarray, np.ndarray]:
+    """``gymnasium.make(env_id)`` with the protocol's wrappers, or a clear error.
+
+    Sticky actions (Gymnasium's ``StickyAction``: with probability ``sticky`` the previous
+    action is issued again) wrap the action repeat, so one sticky decision covers a whole repeat.
+    """
+    kwargs = dict(env_kwargs or {})
+    if max_episode_steps is not None:
+        kwargs["max_episode_steps"] = max_episode_steps
+    try:
+        env = gym.make(env_id, **kwargs)
+    except gym.error.Error as error:
+        raise NNPolicyError(
+            f"cannot make environment {env_id!r}: {error} (`nnpolicy envs` lists the built-in tasks)"
+        ) from None
+    except TypeError as error:
+        raise NNPolicyError(f"bad arguments for environment {env_id!r}: {error}") from None
+    check_spaces(env, env_id)
+    if env.spec is None or env.spec.max_episode_steps is None:
+        raise NNPolicyError(
+            f"environment {env_id!r} has no time limit; pass max_episode_steps so episodes end"
+        )
+    if action_repeat > 1:
+        env = ActionRepeat(env, action_repeat)
+    if sticky > 0.0:
+        if not 0.0 < sticky < 1.0:
+            raise NNPolicyError(f"sticky probability must be in [0, 1), got {sticky}")
+        env = StickyAction(env, repeat_action_probability=sticky)
+    return env
+
+
+def check_spaces(env: gym.Env[Any, Any], env_id: str) -> None:
+    """Refuse what an NN policy cannot drive: non-Box actions or observations."""
+    if not isinstance(env.action_space, spaces.Box):
+        raise NNPolicyError(
+            f"environment {env_id!r} has a {type(env.action_space).__name__} action space; "
+            "NN policies need a continuous (Box) action space"
+        )
+    if not isinstance(env.observation_space, spaces.Box) or len(env.observation_space.shape) != 1:
+        raise NNPolicyError(
+            f"environment {env_id!r} must have a flat Box observation space, "
+            f"got {env.observation_space}"
+        )
+    if not np.all(np.isfinite(env.action_space.low)) or not np.all(
+        np.isfinite(env.action_space.high)
+    ):
+        raise NNPolicyError(f"environment {env_id!r} has an unbounded action space")
+
+
+def horizon(env: gym.Env[Any, Any], action_repeat: int) -> int:
+    """Most decisions an episode can take."""
+    assert env.spec is not None and env.spec.max_episode_steps is not None
+    return -(-int(env.spec.max_episode_steps) // action_repeat)
