@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from nnpolicy.errors import NNPolicyError
@@ -24,9 +27,194 @@ def cmd_envs(args: argparse.Namespace) -> None:
         table.add_column(column)
     for task in TASKS:
         if task.paper_task or args.all:
-            table.add_row(task.env_id, task.simulator, str(task.observation_size),
-                          str(task.action_size), str(task.max_episode_steps), task.success)
+            table.add_row(
+                task.env_id,
+                task.simulator,
+                str(task.observation_size),
+                str(task.action_size),
+                str(task.max_episode_steps),
+                task.success,
+            )
     console.print(table)
+
+
+def _config_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from nnpolicy.policies import NNConfig
+
+    return NNConfig(
+        threshold=args.threshold,
+        train_episodes=args.train_episodes,
+        eval_episodes=args.eval_episodes,
+        noise=args.noise,
+        noise_sigma=args.noise_sigma,
+        history=args.history,
+        buffer_size=args.buffer_size,
+        batch_episodes=args.batch_episodes,
+        seed=args.seed,
+        index=args.index,
+        action_repeat=args.action_repeat,
+        max_episode_steps=args.max_episode_steps,
+    )
+
+
+def _env_kwargs(text: str | None) -> dict[str, object]:
+    if not text:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise NNPolicyError(f"--env-kwargs must be a JSON object: {error}") from None
+    if not isinstance(value, dict):
+        raise NNPolicyError("--env-kwargs must be a JSON object, for example '{\"sparse\": false}'")
+    return value
+
+
+METRICS_SHOWN = (
+    ("iteration", "iter", "{:.0f}"),
+    ("eval_success_rate", "eval succ", "{:.2f}"),
+    ("eval_return_mean", "eval ret", "{:.2f}"),
+    ("train_success_rate", "train succ", "{:.2f}"),
+    ("buffer_size", "buffer", "{:.0f}"),
+    ("action_norm_mean", "|a|", "{:.3f}"),
+    ("env_steps", "env steps", "{:,.0f}"),
+    ("wall_time_s", "s", "{:.1f}"),
+)
+
+
+def cmd_train(args: argparse.Namespace) -> None:
+    """Train an NN policy into a run folder."""
+    from nnpolicy.experiments.run_folder import RunSpec, continue_training, prepare
+
+    if args.iterations < 0:
+        raise NNPolicyError(f"--iterations must be >= 0, got {args.iterations}")
+    folder = Path(args.out)
+    spec = RunSpec(
+        args.env,
+        args.policy,
+        _config_from_args(args),
+        args.iterations,
+        _env_kwargs(args.env_kwargs),
+    )
+    spec, policy = prepare(folder, spec, resume=args.resume, force=args.force)
+    remaining = max(0, spec.iterations - policy.iterations_done)
+    per_iteration = spec.config.train_episodes + spec.config.eval_episodes
+    console.print(
+        f"[bold]{spec.policy.upper()}[/bold] on {spec.env_id}, seed {spec.config.seed}: "
+        f"{policy.iterations_done} of {spec.iterations} iterations done -> {folder}"
+    )
+    widths = [max(len(label), 7) for _, label, _ in METRICS_SHOWN]
+    console.print(
+        "  ".join(f"{label:>{w}s}" for (_, label, _), w in zip(METRICS_SHOWN, widths, strict=True))
+    )
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("episodes"),
+        TimeRemainingColumn(),
+        console=console,
+        transient=True,
+    ) as progress:
+        bar = progress.add_task("training", total=remaining * per_iteration)
+
+        def on_iteration(metrics: dict[str, float]) -> None:
+            progress.console.print(
+                "  ".join(
+                    f"{fmt.format(metrics[key]):>{w}s}"
+                    for (key, _, fmt), w in zip(METRICS_SHOWN, widths, strict=True)
+                )
+            )
+
+        continue_training(
+            folder,
+            spec,
+            policy,
+            on_iteration=on_iteration,
+            on_episodes=lambda count: progress.advance(bar, count),
+        )
+    console.print(
+        f"done: {policy.iterations_done} iterations, buffer {policy.buffer_units()} "
+        f"({policy.buffer.episodes} episodes); files in {folder}"
+    )
+
+
+def cmd_evaluate(args: argparse.Namespace) -> None:
+    """Evaluate a run's saved policy, optionally with sticky actions."""
+    from nnpolicy.experiments.run_folder import CHECKPOINT, read_spec
+    from nnpolicy.policies import NNPolicy
+
+    folder = Path(args.run)
+    read_spec(folder)
+    policy = NNPolicy.load(folder / CHECKPOINT)
+    table = Table(title=f"{policy.kind.upper()} on {policy.env_id}, {args.episodes} episodes")
+    for column in ("sticky p", "success rate", "mean return", "mean |a|"):
+        table.add_column(column)
+    records = []
+    for sticky in args.sticky:
+        result = policy.evaluate(args.episodes, sticky=sticky)
+        table.add_row(
+            f"{sticky:.2f}",
+            f"{result.success_rate:.3f}",
+            f"{result.return_mean:.3f}",
+            f"{result.action_norm_mean:.3f}",
+        )
+        records.append(
+            {
+                "sticky": sticky,
+                "episodes": args.episodes,
+                "success_rate": result.success_rate,
+                "return_mean": result.return_mean,
+                "action_norm_mean": result.action_norm_mean,
+                "iterations_done": policy.iterations_done,
+            }
+        )
+    console.print(table)
+    with (folder / "evaluations.jsonl").open("a") as handle:
+        handle.writelines(json.dumps(record) + "\n" for record in records)
+
+
+def cmd_plot(args: argparse.Namespace) -> None:
+    """Plot evaluation success against iterations."""
+    from nnpolicy.analysis.plots import plot_success
+
+    out = plot_success([Path(run) for run in args.runs], Path(args.out), args.title)
+    console.print(f"wrote {out}")
+
+
+def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    from nnpolicy.index import INDEX_KINDS
+    from nnpolicy.policies.config import NOISE_KINDS, POLICY_KINDS
+
+    train = sub.add_parser(
+        "train",
+        help="train NN-1 or NN-2 into a run folder",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    train.add_argument("--env", required=True, help="Gymnasium id, e.g. nnpolicy/SparseReacher-v0")
+    train.add_argument("--policy", choices=POLICY_KINDS, default="nn1")
+    train.add_argument("--iterations", type=int, default=20, help="iterations in all")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--out", required=True, help="run folder")
+    train.add_argument("--threshold", type=float, default=1.0, help="tau")
+    train.add_argument("--train-episodes", type=int, default=100)
+    train.add_argument("--eval-episodes", type=int, default=100)
+    train.add_argument("--noise", choices=NOISE_KINDS, default="ou")
+    train.add_argument("--noise-sigma", type=float, default=0.2)
+    train.add_argument("--history", type=int, default=4, help="NN-2 state history length")
+    train.add_argument(
+        "--buffer-size",
+        type=int,
+        default=None,
+        help="cap (NN-1: episodes, NN-2: tuples); oldest episodes leave first",
+    )
+    train.add_argument("--batch-episodes", type=int, default=10, help="episodes run together")
+    train.add_argument("--action-repeat", type=int, default=1)
+    train.add_argument("--max-episode-steps", type=int, default=None, help="override the horizon")
+    train.add_argument("--index", choices=INDEX_KINDS, default="exact")
+    train.add_argument("--env-kwargs", default=None, help="JSON object passed to gymnasium.make")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out")
+    train.add_argument("--force", action="store_true", help="replace what --out holds")
+    train.set_defaults(func=cmd_train)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,6 +224,23 @@ def build_parser() -> argparse.ArgumentParser:
     envs = sub.add_parser("envs", help="list the tasks")
     envs.add_argument("--all", action="store_true", help="also the dense variants and PointMass")
     envs.set_defaults(func=cmd_envs)
+    _add_train_parser(sub)
+    evaluate = sub.add_parser("evaluate", help="evaluate a run's saved policy")
+    evaluate.add_argument("run", help="run folder")
+    evaluate.add_argument("--episodes", type=int, default=100)
+    evaluate.add_argument(
+        "--sticky",
+        type=float,
+        nargs="+",
+        default=[0.0],
+        help="chances of repeating the previous action, e.g. 0 0.05 0.25 0.5",
+    )
+    evaluate.set_defaults(func=cmd_evaluate)
+    plot = sub.add_parser("plot", help="plot evaluation success against iterations")
+    plot.add_argument("runs", nargs="+", help="run folders")
+    plot.add_argument("--out", default="success.png", help="PNG file to write")
+    plot.add_argument("--title", default=None)
+    plot.set_defaults(func=cmd_plot)
     return parser
 
 
@@ -45,10 +250,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args.func(args)
     except NNPolicyError as error:
-        console.print(f"[red]error:[/red] {error}", highlight=False)
+        console.print(f"[red]error:[/red] {error}", highlight=False, soft_wrap=True)
         return 2
     except KeyboardInterrupt:
-        console.print("[yellow]interrupted[/yellow]")
+        console.print(
+            "[yellow]interrupted: finished iterations are saved; --resume continues[/yellow]"
+        )
         return 130
     return 0
 

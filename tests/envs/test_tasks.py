@@ -100,9 +100,13 @@ def test_sparse_reacher_reward_is_one_exactly_within_four_centimetres():
 
 
 def test_dense_variants_give_gymnasiums_reward():
-    for ours, theirs in [("nnpolicy/DenseReacher-v0", "Reacher-v5"),
-                         ("nnpolicy/DenseHalfCheetah-v0", "HalfCheetah-v5")]:
-        assert np.array_equal(rollout(gym.make(ours), 4, 30)[1], rollout(gym.make(theirs), 4, 30)[1])
+    for ours, theirs in [
+        ("nnpolicy/DenseReacher-v0", "Reacher-v5"),
+        ("nnpolicy/DenseHalfCheetah-v0", "HalfCheetah-v5"),
+    ]:
+        assert np.array_equal(
+            rollout(gym.make(ours), 4, 30)[1], rollout(gym.make(theirs), 4, 30)[1]
+        )
 
 
 def test_half_cheetah_rewards_the_torso_past_five():

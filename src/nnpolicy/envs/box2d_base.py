@@ -28,7 +28,7 @@ class Box2DTask(gym.Env[np.ndarray, np.ndarray]):
     state the success and termination conditions; this class does the rest.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     time_step: ClassVar[float]
     velocity_iterations: ClassVar[int] = 8
@@ -107,9 +107,13 @@ class Box2DTask(gym.Env[np.ndarray, np.ndarray]):
             self._apply_control(action)
             self.world.Step(self.time_step, self.velocity_iterations, self.position_iterations)
         success = self._is_success()
-        return self._observation(), float(success), self._is_terminated(), False, {
-            "is_success": success
-        }
+        return (
+            self._observation(),
+            float(success),
+            self._is_terminated(),
+            False,
+            {"is_success": success},
+        )
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         """An RGB picture of the world (``render_mode="rgb_array"``), else None."""

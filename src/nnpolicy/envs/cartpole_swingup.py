@@ -67,9 +67,7 @@ class SparseCartpoleSwingupEnv(Box2DTask):
         self.track = world.CreateStaticBody(position=(0.0, h / 2))
         self.track.CreatePolygonFixture(box=(100.0, 0.1), groupIndex=-1)
         self.cart = world.CreateDynamicBody(position=(0.0, h / 2))
-        self.cart.CreatePolygonFixture(
-            box=(CART_WIDTH / 2, h / 2), density=1.0, friction=0.0005
-        )
+        self.cart.CreatePolygonFixture(box=(CART_WIDTH / 2, h / 2), density=1.0, friction=0.0005)
         self.pole = world.CreateDynamicBody(position=(0.0, h))
         half = POLE_WIDTH / 2
         self.pole.CreatePolygonFixture(
@@ -117,5 +115,9 @@ class SparseCartpoleSwingupEnv(Box2DTask):
         draw.line(surface, (60, 60, 60), to_pixels((-4, 0)), to_pixels((4, 0)), 2)
         for limit in (-TRACK_LIMIT, TRACK_LIMIT):
             draw.line(surface, (200, 60, 60), to_pixels((limit, -0.3)), to_pixels((limit, 0.3)), 2)
-        draw.polygon(surface, (70, 110, 200), [to_pixels(p) for p in self.polygon_points(self.cart)])
-        draw.polygon(surface, (220, 140, 40), [to_pixels(p) for p in self.polygon_points(self.pole)])
+        draw.polygon(
+            surface, (70, 110, 200), [to_pixels(p) for p in self.polygon_points(self.cart)]
+        )
+        draw.polygon(
+            surface, (220, 140, 40), [to_pixels(p) for p in self.polygon_points(self.pole)]
+        )

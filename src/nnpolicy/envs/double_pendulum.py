@@ -28,8 +28,8 @@ class SparseDoublePendulumEnv(Box2DTask):
     second link must come within 1 of the point straight above the hinge at twice a link's length.
 
     ## Action space
-    ``Box(-1, 1, (1,))``: the elbow motor, driven towards +-1e5 rad/s (the sign of the action) with a
-    maximum torque of |action| x 50 N m.
+    ``Box(-1, 1, (1,))``: the elbow motor, driven towards +-1e5 rad/s (the sign of the action)
+    with a maximum torque of |action| x 50 N m.
 
     ## Observation space
     6 numbers: sin, cos and angular velocity of link 1's body angle, then the same of link 2's.
@@ -125,5 +125,9 @@ class SparseDoublePendulumEnv(Box2DTask):
     def _draw(self, draw: Any, surface: Any, to_pixels: Any) -> None:
         target = to_pixels((0.0, 2 * LINK_LENGTH))
         draw.circle(surface, (120, 200, 120), target, SUCCESS_DISTANCE * self.width / 5, 1)
-        draw.polygon(surface, (70, 110, 200), [to_pixels(p) for p in self.polygon_points(self.link1)])
-        draw.polygon(surface, (220, 140, 40), [to_pixels(p) for p in self.polygon_points(self.link2)])
+        draw.polygon(
+            surface, (70, 110, 200), [to_pixels(p) for p in self.polygon_points(self.link1)]
+        )
+        draw.polygon(
+            surface, (220, 140, 40), [to_pixels(p) for p in self.polygon_points(self.link2)]
+        )

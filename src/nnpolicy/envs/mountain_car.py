@@ -91,6 +91,13 @@ class SparseMountainCarEnv(Box2DTask):
         points = [to_pixels((x, y + 1.0)) for x, y in track_points()]
         draw.lines(surface, (60, 60, 60), False, points, 2)
         goal_y = 1.0 + TRACK_HEIGHT * math.sin((GOAL_X / (0.5 * TRACK_WIDTH) - 0.5) * math.pi)
-        draw.line(surface, (60, 160, 60), to_pixels((GOAL_X, goal_y)),
-                  to_pixels((GOAL_X, goal_y + 0.4)), 3)
-        draw.polygon(surface, (70, 110, 200), [to_pixels(p) for p in self.polygon_points(self.cart)])
+        draw.line(
+            surface,
+            (60, 160, 60),
+            to_pixels((GOAL_X, goal_y)),
+            to_pixels((GOAL_X, goal_y + 0.4)),
+            3,
+        )
+        draw.polygon(
+            surface, (70, 110, 200), [to_pixels(p) for p in self.polygon_points(self.cart)]
+        )

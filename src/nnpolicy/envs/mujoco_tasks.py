@@ -33,7 +33,8 @@ class SparseReacherEnv(ReacherEnv):
 
     ## Rewards
     ``sparse=True`` (default): 1.0 on a step that ends with the fingertip within 0.04 of the target,
-    else 0.0. ``sparse=False``: Gymnasium's dense reward (minus distance, minus the control penalty).
+    else 0.0. ``sparse=False``: Gymnasium's dense reward (minus distance, minus the control
+    penalty).
     ``info`` carries ``distance``, ``is_success`` and Gymnasium's reward terms either way.
 
     ## Starting state
@@ -55,7 +56,7 @@ class SparseReacherEnv(ReacherEnv):
         vec = self.get_body_com("fingertip") - self.get_body_com("target")
         return float(np.linalg.norm(vec))
 
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:  # type: ignore[override]
         """Advance one step; see the class docstring for the reward."""
         action = checked_action(action, self.action_space)
         observation, dense_reward, terminated, truncated, info = super().step(action)
@@ -97,7 +98,7 @@ class SparseHalfCheetahEnv(HalfCheetahEnv):
         super().__init__(**kwargs)
         self.sparse = sparse
 
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:  # type: ignore[override]
         """Advance one step; see the class docstring for the reward."""
         action = checked_action(action, self.action_space)
         observation, dense_reward, terminated, truncated, info = super().step(action)

@@ -53,7 +53,7 @@ class PointMassEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start near the origin, at rest."""
         super().reset(seed=seed)
-        self._state = np.concatenate([self.np_random.uniform(-0.1, 0.1, size=2), np.zeros(2)])
+        self._state = np.concatenate([self.np_random.uniform(-0.02, 0.02, size=2), np.zeros(2)])
         return self._state.copy(), {"is_success": False}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:

@@ -68,10 +68,14 @@ class NNPolicy(ABC):
         env_kwargs: dict[str, Any] | None = None,
     ):
         self.config = config or NNConfig()
-        self.env_kwargs = dict(env_kwargs or {})
-        self.env_id = env if isinstance(env, str) else _env_id(env)
+        if isinstance(env, str):
+            self.env_id = env
+            self.env_kwargs = dict(env_kwargs or {})
+        else:
+            self.env_id = _env_id(env)
+            self.env_kwargs = {**_spec_kwargs(env), **(env_kwargs or {})}
         probe = self.make_env()
-        self.observation_size = int(probe.observation_space.shape[0])
+        self.observation_size = int(np.prod(probe.observation_space.shape or (0,)))
         self.action_space: gym.spaces.Box = probe.action_space  # type: ignore[assignment]
         self.action_size = int(self.action_space.shape[0])
         self.horizon = horizon(probe, self.config.action_repeat)
@@ -81,6 +85,7 @@ class NNPolicy(ABC):
         self.iterations_done = 0
         self.env_steps = 0
         self._envs: list[gym.Env[np.ndarray, np.ndarray]] = []
+        self._predict_rng = np.random.default_rng([self.config.seed, 3])
 
     # ----- what a subclass supplies -------------------------------------------------------
     @property
@@ -134,17 +139,30 @@ class NNPolicy(ABC):
         *,
         explore: bool,
         envs: list[gym.Env[np.ndarray, np.ndarray]] | None = None,
+        on_episodes: Callable[[int], None] | None = None,
     ) -> list[Episode]:
-        """Run ``count`` episodes in batches; when exploring, grow the buffer after each batch."""
+        """Run ``count`` episodes in batches; when exploring, grow the buffer after each batch.
+
+        ``on_episodes`` is told how many episodes each finished batch held (for progress bars).
+        """
         episodes: list[Episode] = []
         width = self.config.batch_episodes
         noise_fn = self._noise_fn(explore)
         for first in range(0, count, width):
             numbers = range(first, min(first + width, count))
-            batch_envs = envs[: len(numbers)] if envs is not None else self._batch_envs(len(numbers))
+            batch_envs = (
+                envs[: len(numbers)] if envs is not None else self._batch_envs(len(numbers))
+            )
             plans = [
-                plan_episode(self.config.seed, phase, iteration, n, steps=self.horizon,
-                             action_space=self.action_space, noise_fn=noise_fn)
+                plan_episode(
+                    self.config.seed,
+                    phase,
+                    iteration,
+                    n,
+                    steps=self.horizon,
+                    action_space=self.action_space,
+                    noise_fn=noise_fn,
+                )
                 for n in numbers
             ]
             retriever = self if len(self.index) > 0 else None
@@ -153,6 +171,8 @@ class NNPolicy(ABC):
             if explore:
                 self.store([e for e in batch if e.total_return >= self.config.threshold])
             episodes.extend(batch)
+            if on_episodes is not None:
+                on_episodes(len(batch))
         return episodes
 
     def store(self, episodes: list[Episode]) -> None:
@@ -188,10 +208,12 @@ class NNPolicy(ABC):
         self,
         iterations: int,
         callback: Callable[[dict[str, float]], None] | None = None,
+        on_episodes: Callable[[int], None] | None = None,
     ) -> NNPolicy:
         """Run ``iterations`` more iterations of collect-then-evaluate; returns self.
 
-        ``callback`` receives each iteration's metrics (``METRIC_COLUMNS``) as it ends.
+        ``callback`` receives each iteration's metrics (``METRIC_COLUMNS``) as it ends;
+        ``on_episodes`` the size of every finished batch of episodes.
         """
         if int(iterations) != iterations or iterations < 0:
             raise NNPolicyError(f"iterations must be a whole number >= 0, got {iterations}")
@@ -199,8 +221,10 @@ class NNPolicy(ABC):
         for _ in range(int(iterations)):
             started = time.perf_counter()
             iteration = self.iterations_done
-            train = self.run_episodes(c.train_episodes, TRAIN, iteration, explore=True)
-            result = self._evaluate(c.eval_episodes, EVALUATE, iteration)
+            train = self.run_episodes(
+                c.train_episodes, TRAIN, iteration, explore=True, on_episodes=on_episodes
+            )
+            result = self._evaluate(c.eval_episodes, EVALUATE, iteration, on_episodes=on_episodes)
             self.iterations_done += 1
             metrics = {
                 "iteration": self.iterations_done,
@@ -224,7 +248,9 @@ class NNPolicy(ABC):
         """
         if int(episodes) != episodes or episodes < 1:
             raise NNPolicyError(f"episodes must be a whole number >= 1, got {episodes}")
-        envs = [self.make_env(sticky=sticky) for _ in range(min(episodes, self.config.batch_episodes))]
+        envs = [
+            self.make_env(sticky=sticky) for _ in range(min(episodes, self.config.batch_episodes))
+        ]
         steps_before = self.env_steps
         result = self._evaluate(int(episodes), EVALUATE_SAVED, 0, envs=envs)
         self.env_steps = steps_before  # evaluating a finished policy is not training experience
@@ -236,10 +262,13 @@ class NNPolicy(ABC):
         phase: int,
         iteration: int,
         envs: list[gym.Env[np.ndarray, np.ndarray]] | None = None,
+        on_episodes: Callable[[int], None] | None = None,
     ) -> EvaluationResult:
         if count == 0:
             return EvaluationResult(float("nan"), float("nan"), float("nan"), 0, 0)
-        episodes = self.run_episodes(count, phase, iteration, explore=False, envs=envs)
+        episodes = self.run_episodes(
+            count, phase, iteration, explore=False, envs=envs, on_episodes=on_episodes
+        )
         return EvaluationResult(
             success_rate=_rate(episodes, self.config.threshold),
             return_mean=float(np.mean([e.total_return for e in episodes])),
@@ -268,7 +297,7 @@ class NNPolicy(ABC):
             raise NNPolicyError(
                 f"observation has {observation.shape[1]} numbers, expected {self.observation_size}"
             )
-        rng = np.random.default_rng()
+        rng = self._predict_rng
         if len(self.index) == 0:
             return rng.uniform(self.action_space.low, self.action_space.high), state
         if state is None or episode_start:
@@ -300,6 +329,16 @@ class NNPolicy(ABC):
 
 def _rate(episodes: list[Episode], threshold: float) -> float:
     return float(np.mean([e.total_return >= threshold for e in episodes])) if episodes else 0.0
+
+
+def _spec_kwargs(env: gym.Env[Any, Any]) -> dict[str, Any]:
+    assert env.spec is not None
+    registered = gym.spec(env.spec.id).kwargs
+    return {
+        k: v
+        for k, v in env.spec.kwargs.items()
+        if registered.get(k, object()) != v and k != "render_mode"
+    }
 
 
 def _env_id(env: gym.Env[Any, Any]) -> str:

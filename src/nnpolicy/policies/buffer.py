@@ -13,7 +13,7 @@ class GrowingArray:
     """A numpy array that appends in amortised O(1), by doubling its capacity."""
 
     def __init__(self, row_shape: tuple[int, ...], dtype: type = np.float64, capacity: int = 1024):
-        self._data = np.zeros((capacity, *row_shape), dtype=dtype)
+        self._data: np.ndarray = np.zeros((capacity, *row_shape), dtype=dtype)
         self._size = 0
 
     def __len__(self) -> int:
@@ -28,7 +28,9 @@ class GrowingArray:
         """Append ``rows``."""
         end = self._size + len(rows)
         if end > len(self._data):
-            grown = np.zeros((max(end, 2 * len(self._data)), *self._data.shape[1:]), self._data.dtype)
+            grown = np.zeros(
+                (max(end, 2 * len(self._data)), *self._data.shape[1:]), self._data.dtype
+            )
             grown[: self._size] = self.array
             self._data = grown
         self._data[self._size : end] = rows

@@ -50,6 +50,8 @@ class NN1(NNPolicy):
             plans[row, :length] = self.buffer.actions[start : start + length]
         return plans
 
-    def act(self, state: np.ndarray, observations: np.ndarray, step: int, rows: np.ndarray) -> np.ndarray:
+    def act(
+        self, state: np.ndarray, observations: np.ndarray, step: int, rows: np.ndarray
+    ) -> np.ndarray:
         """The retrieved episode's action at ``step``; NN-1 does not look at ``observations``."""
         return state[rows, step]

@@ -57,7 +57,9 @@ class NN2(NNPolicy):
         """State histories (b, history, obs), filled with each first observation."""
         return np.repeat(first_observations[:, None, :], self.config.history, axis=1)
 
-    def act(self, state: np.ndarray, observations: np.ndarray, step: int, rows: np.ndarray) -> np.ndarray:
+    def act(
+        self, state: np.ndarray, observations: np.ndarray, step: int, rows: np.ndarray
+    ) -> np.ndarray:
         """Push ``observations`` into the histories of ``rows`` and retrieve their actions."""
         if step > 0:
             state[rows, :-1] = state[rows, 1:]

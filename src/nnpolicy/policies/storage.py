@@ -57,7 +57,7 @@ def save_policy(policy: NNPolicy, folder: Path) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     arrays = folder / ARRAYS_FILE
     partial = folder / (ARRAYS_FILE + ".partial.npz")
-    np.savez(partial, **policy.buffer.state())
+    np.savez(partial, **policy.buffer.state())  # type: ignore[arg-type]
     os.replace(partial, arrays)
     meta = {
         "format": FORMAT,
@@ -87,7 +87,9 @@ def read_meta(folder: Path) -> dict[str, Any]:
     try:
         meta = json.loads(meta_path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise NNPolicyError(f"{meta_path} is not valid JSON ({error}); the file is damaged") from None
+        raise NNPolicyError(
+            f"{meta_path} is not valid JSON ({error}); the file is damaged"
+        ) from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise NNPolicyError(f"{meta_path} is not an nnpolicy policy file")
     if meta.get("format_version") != FORMAT_VERSION:
@@ -95,8 +97,17 @@ def read_meta(folder: Path) -> dict[str, Any]:
             f"{meta_path} has format version {meta.get('format_version')}; this nnpolicy reads "
             f"version {FORMAT_VERSION}"
         )
-    required = {"kind", "env_id", "env_kwargs", "observation_size", "action_size", "config",
-                "iterations_done", "env_steps", "buffer_sha256"}
+    required = {
+        "kind",
+        "env_id",
+        "env_kwargs",
+        "observation_size",
+        "action_size",
+        "config",
+        "iterations_done",
+        "env_steps",
+        "buffer_sha256",
+    }
     missing = sorted(required - set(meta))
     if missing:
         raise NNPolicyError(f"{meta_path} lacks the fields {', '.join(missing)}")

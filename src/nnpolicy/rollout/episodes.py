@@ -77,7 +77,9 @@ def plan_episode(
     noise_fn: Any,
 ) -> EpisodePlan:
     """Draw an episode's reset seed, noise and random actions from its own generators."""
-    reset_ss, noise_ss, random_ss = np.random.SeedSequence([seed, phase, iteration, number]).spawn(3)
+    reset_ss, noise_ss, random_ss = np.random.SeedSequence([seed, phase, iteration, number]).spawn(
+        3
+    )
     reset_seed = int(np.random.default_rng(reset_ss).integers(2**31 - 1))
     size = action_space.shape[0]
     noise = noise_fn(np.random.default_rng(noise_ss), steps, size)
@@ -98,6 +100,7 @@ def run_batch(
     """
     count = len(plans)
     space = envs[0].action_space
+    assert isinstance(space, gym.spaces.Box)
     low, high = space.low.astype(np.float64), space.high.astype(np.float64)
     horizon = len(plans[0].noise)
     observations = np.stack([envs[i].reset(seed=plans[i].reset_seed)[0] for i in range(count)])
@@ -121,7 +124,9 @@ def run_batch(
         for row, env_index in enumerate(alive):
             trace_obs[env_index, step] = observations[env_index]
             trace_act[env_index, step] = actions[row]
-            observation, reward, terminated, truncated, info = envs[env_index].step(actions[row])
+            observation, reward, terminated, truncated, info = envs[int(env_index)].step(
+                actions[row]
+            )
             observations[env_index] = observation
             trace_rew[env_index, step] = reward
             lengths[env_index] = step + 1
@@ -133,8 +138,12 @@ def run_batch(
         if len(alive) == 0:
             break
     return [
-        Episode(trace_obs[i, : lengths[i]], trace_act[i, : lengths[i]],
-                trace_rew[i, : lengths[i]], bool(success[i]))
+        Episode(
+            trace_obs[i, : lengths[i]],
+            trace_act[i, : lengths[i]],
+            trace_rew[i, : lengths[i]],
+            bool(success[i]),
+        )
         for i in range(count)
     ]
 

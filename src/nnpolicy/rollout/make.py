@@ -34,7 +34,8 @@ def make_env(
         env = gym.make(env_id, **kwargs)
     except gym.error.Error as error:
         raise NNPolicyError(
-            f"cannot make environment {env_id!r}: {error} (`nnpolicy envs` lists the built-in tasks)"
+            f"cannot make environment {env_id!r}: {error} "
+            "(`nnpolicy envs` lists the built-in tasks)"
         ) from None
     except TypeError as error:
         raise NNPolicyError(f"bad arguments for environment {env_id!r}: {error}") from None

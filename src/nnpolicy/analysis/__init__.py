@@ -1,0 +1,1 @@
+"""Metrics, figures and reports drawn from run folders."""

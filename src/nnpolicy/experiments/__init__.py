@@ -1,0 +1,1 @@
+"""Runs of the paper's protocol, stored as folders of plain files."""

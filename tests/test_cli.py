@@ -1,0 +1,120 @@
+import json
+
+import pytest
+
+from nnpolicy.cli import main
+
+TINY = ["--env", "nnpolicy/PointMass-v0", "--train-episodes", "20", "--eval-episodes", "20"]
+
+
+def read_rows(folder):
+    rows = [json.loads(line) for line in (folder / "metrics.jsonl").read_text().splitlines()]
+    for row in rows:
+        row.pop("wall_time_s")
+    return rows
+
+
+def test_envs_lists_the_five_tasks(capsys):
+    assert main(["envs"]) == 0
+    out = capsys.readouterr().out
+    for name in (
+        "SparseReacher",
+        "SparseHalfCheetah",
+        "SparseCartpoleSwingup",
+        "SparseDoublePendulum",
+        "SparseMountainCar",
+    ):
+        assert name in out
+
+
+def test_train_evaluate_plot_end_to_end(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", *TINY, "--policy", "nn2", "--iterations", "2", "--out", str(run)]) == 0
+    assert {p.name for p in run.iterdir()} >= {
+        "config.json",
+        "metrics.csv",
+        "metrics.jsonl",
+        "checkpoint",
+    }
+    header = (run / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert header[:7] == [
+        "iteration",
+        "eval_success_rate",
+        "eval_return_mean",
+        "buffer_size",
+        "action_norm_mean",
+        "env_steps",
+        "wall_time_s",
+    ]
+    assert len(read_rows(run)) == 2
+    assert main(["evaluate", str(run), "--episodes", "10", "--sticky", "0", "0.5"]) == 0
+    evaluations = (run / "evaluations.jsonl").read_text().splitlines()
+    assert [json.loads(line)["sticky"] for line in evaluations] == [0.0, 0.5]
+    assert main(["plot", str(run), "--out", str(tmp_path / "curve.png")]) == 0
+    assert (tmp_path / "curve.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_resume_ends_with_the_numbers_of_an_uninterrupted_run(tmp_path):
+    whole, parts = tmp_path / "whole", tmp_path / "parts"
+    assert main(["train", *TINY, "--iterations", "3", "--seed", "5", "--out", str(whole)]) == 0
+    assert main(["train", *TINY, "--iterations", "1", "--seed", "5", "--out", str(parts)]) == 0
+    # an interruption after iteration 2's metrics were written but before its checkpoint
+    assert (
+        main(["train", *TINY, "--iterations", "2", "--seed", "5", "--out", str(parts), "--resume"])
+        == 0
+    )
+    checkpoint = json.loads((parts / "checkpoint" / "policy.json").read_text())
+    assert checkpoint["iterations_done"] == 2
+    assert main(["train", *TINY, "--iterations", "3", "--out", str(parts), "--resume"]) == 0
+    assert read_rows(parts) == read_rows(whole)
+
+
+def test_resume_drops_metrics_rows_past_the_checkpoint(tmp_path):
+    run = tmp_path / "run"
+    assert main(["train", *TINY, "--iterations", "2", "--seed", "1", "--out", str(run)]) == 0
+    expected = read_rows(run)
+    lines = (run / "metrics.jsonl").read_text().splitlines()
+    (run / "metrics.jsonl").write_text("\n".join(lines + [lines[-1]]) + "\n")  # a stray row
+    assert main(["train", *TINY, "--iterations", "2", "--out", str(run), "--resume"]) == 0
+    assert read_rows(run) == expected
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["train", "--env", "CartPole-v1"], "Discrete action space"),
+        (["train", "--env", "nnpolicy/NoSuchTask-v0"], "cannot make environment"),
+        (["train", *TINY, "--iterations", "-1"], "--iterations must be >= 0"),
+        (["train", *TINY, "--train-episodes", "-3"], "train_episodes must be >= 0"),
+        (["train", *TINY, "--env-kwargs", "[1]"], "JSON object"),
+        (["evaluate", "missing-folder"], "not a run folder"),
+    ],
+)
+def test_bad_input_gives_one_line_and_exit_code_2(args, message, tmp_path, capsys):
+    if "--out" not in args and args[0] == "train":
+        args = [*args, "--out", str(tmp_path / "x")]
+    assert main(args) == 2
+    out = capsys.readouterr().out
+    assert message in out and "Traceback" not in out
+
+
+def test_an_existing_run_is_kept_without_force(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", *TINY, "--iterations", "1", "--out", str(run)]) == 0
+    before = (run / "metrics.jsonl").read_text()
+    assert main(["train", *TINY, "--iterations", "1", "--seed", "9", "--out", str(run)]) == 2
+    assert "--force" in capsys.readouterr().out
+    assert (run / "metrics.jsonl").read_text() == before
+    assert (
+        main(["train", *TINY, "--iterations", "1", "--seed", "9", "--out", str(run), "--force"])
+        == 0
+    )
+    assert json.loads((run / "config.json").read_text())["config"]["seed"] == 9
+
+
+def test_a_corrupt_checkpoint_is_reported_not_used(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", *TINY, "--iterations", "1", "--out", str(run)]) == 0
+    (run / "checkpoint" / "buffer.npz").write_bytes(b"garbage")
+    assert main(["evaluate", str(run)]) == 2
+    assert "checksum" in capsys.readouterr().out
