@@ -47,6 +47,8 @@ def _config_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         eval_episodes=args.eval_episodes,
         noise=args.noise,
         noise_sigma=args.noise_sigma,
+        ou_theta=args.ou_theta,
+        ou_dt=args.ou_dt,
         history=args.history,
         buffer_size=args.buffer_size,
         batch_episodes=args.batch_episodes,
@@ -200,6 +202,8 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
     train.add_argument("--eval-episodes", type=int, default=100)
     train.add_argument("--noise", choices=NOISE_KINDS, default="ou")
     train.add_argument("--noise-sigma", type=float, default=0.2)
+    train.add_argument("--ou-theta", type=float, default=0.15, help="OU mean reversion")
+    train.add_argument("--ou-dt", type=float, default=0.01, help="OU time step")
     train.add_argument("--history", type=int, default=4, help="NN-2 state history length")
     train.add_argument(
         "--buffer-size",

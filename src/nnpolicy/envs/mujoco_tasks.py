@@ -66,6 +66,34 @@ class SparseReacherEnv(ReacherEnv):
         reward = float(success) if self.sparse else float(dense_reward)
         return observation, reward, terminated, truncated, info
 
+    def batch_outcomes(
+        self,
+        qpos: np.ndarray,
+        qvel: np.ndarray,
+        xpos: np.ndarray,
+        action: np.ndarray,
+        previous_qpos: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Observations, rewards and successes of n steps from simulator arrays.
+
+        The batched simulators use it; it computes what ``step`` computes, bit for bit
+        (``xpos`` is MuJoCo's body positions as left by the step's last substep).
+        """
+        fingertip, target = self.model.body("fingertip").id, self.model.body("target").id
+        vec = xpos[:, fingertip] - xpos[:, target]
+        theta = qpos[:, :2]
+        observation = np.concatenate(
+            [np.cos(theta), np.sin(theta), qpos[:, 2:], qvel[:, :2], vec[:, :2]], axis=1
+        )
+        # np.linalg.norm of one vector rounds differently from the axis= form; match step's.
+        distance = np.array([np.linalg.norm(v) for v in vec])
+        success = distance <= REACHER_SUCCESS_DISTANCE
+        if self.sparse:
+            return observation, success.astype(np.float64), success
+        reward_dist = -distance * self._reward_dist_weight
+        reward_ctrl = -np.square(action).sum(axis=1) * self._reward_control_weight
+        return observation, reward_dist + reward_ctrl, success
+
 
 class SparseHalfCheetahEnv(HalfCheetahEnv):
     """## Description
@@ -106,3 +134,25 @@ class SparseHalfCheetahEnv(HalfCheetahEnv):
         info.update(is_success=success, dense_reward=dense_reward)
         reward = float(success) if self.sparse else float(dense_reward)
         return observation, reward, terminated, truncated, info
+
+    def batch_outcomes(
+        self,
+        qpos: np.ndarray,
+        qvel: np.ndarray,
+        xpos: np.ndarray,
+        action: np.ndarray,
+        previous_qpos: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Observations, rewards and successes of n steps from simulator arrays.
+
+        The batched simulators use it; it computes what ``step`` computes, bit for bit.
+        """
+        skip = 1 if self._exclude_current_positions_from_observation else 0
+        observation = np.concatenate([qpos[:, skip:], qvel], axis=1)
+        success = qpos[:, 0] >= HALF_CHEETAH_SUCCESS_X
+        if self.sparse:
+            return observation, success.astype(np.float64), success
+        x_velocity = (qpos[:, 0] - previous_qpos[:, 0]) / self.dt
+        forward_reward = self._forward_reward_weight * x_velocity
+        ctrl_cost = self._ctrl_cost_weight * np.sum(np.square(action), axis=1)
+        return observation, forward_reward - ctrl_cost, success

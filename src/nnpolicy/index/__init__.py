@@ -3,14 +3,23 @@
 from __future__ import annotations
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.index.approximate import AutoIndex, IVFIndex, measured_recall
 from nnpolicy.index.base import NeighbourIndex
 from nnpolicy.index.exact import BruteForceIndex, FlatIndex
 
-INDEX_KINDS = ("exact", "bruteforce")
+INDEX_KINDS = ("auto", "exact", "ivf", "bruteforce")
 
 
 def make_index(kind: str, dim: int) -> NeighbourIndex:
-    """A new, empty index of the named kind."""
+    """A new, empty index of the named kind.
+
+    ``auto`` searches exactly below 50,000 keys and with an inverted file above; ``ivf`` is the
+    inverted file from the first key on (trained on the first keys added, retrained as it grows).
+    """
+    if kind == "auto":
+        return AutoIndex(dim)
+    if kind == "ivf":
+        return AutoIndex(dim, switch_at=1)
     if kind == "exact":
         return FlatIndex(dim)
     if kind == "bruteforce":
@@ -18,4 +27,13 @@ def make_index(kind: str, dim: int) -> NeighbourIndex:
     raise NNPolicyError(f"unknown index {kind!r}; choose one of {', '.join(INDEX_KINDS)}")
 
 
-__all__ = ["INDEX_KINDS", "BruteForceIndex", "FlatIndex", "NeighbourIndex", "make_index"]
+__all__ = [
+    "INDEX_KINDS",
+    "AutoIndex",
+    "BruteForceIndex",
+    "FlatIndex",
+    "IVFIndex",
+    "NeighbourIndex",
+    "make_index",
+    "measured_recall",
+]

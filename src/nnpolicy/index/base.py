@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -27,6 +27,10 @@ class NeighbourIndex(Protocol):
 
     def reset(self) -> None:
         """Remove every key."""
+        ...
+
+    def describe(self) -> dict[str, Any]:
+        """The backend and what was measured of it (recall), for a run's metadata."""
         ...
 
 

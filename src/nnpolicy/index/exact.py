@@ -29,9 +29,17 @@ class FlatIndex:
         distances, rows = self._index.search(as_keys(queries, self.dim), 1)
         return distances[:, 0], rows[:, 0].astype(np.int64)
 
+    def all_keys(self) -> np.ndarray:
+        """Every stored key, in row order."""
+        return self._index.reconstruct_n(0, len(self))
+
     def reset(self) -> None:
         """Remove every key."""
         self._index.reset()
+
+    def describe(self) -> dict[str, str]:
+        """Backend name, for a run's metadata."""
+        return {"backend": "exact"}
 
 
 class BruteForceIndex:
@@ -63,3 +71,7 @@ class BruteForceIndex:
     def reset(self) -> None:
         """Remove every key."""
         self._keys = np.zeros((0, self.dim))
+
+    def describe(self) -> dict[str, str]:
+        """Backend name, for a run's metadata."""
+        return {"backend": "bruteforce"}

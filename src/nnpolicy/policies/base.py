@@ -29,7 +29,8 @@ from nnpolicy.rollout.episodes import (
     plan_episode,
     run_batch,
 )
-from nnpolicy.rollout.make import horizon, make_env
+from nnpolicy.rollout.make import horizon, make_env, make_simulator
+from nnpolicy.rollout.simulators import BatchSimulator
 
 METRIC_COLUMNS = (
     "iteration",
@@ -59,6 +60,8 @@ class NNPolicy(ABC):
     """A nearest-neighbour policy over a buffer of successful episodes (abstract)."""
 
     kind: ClassVar[str]
+    open_loop: bool = False
+    """Whether a whole episode's actions are fixed at its start (NN-1)."""
 
     def __init__(
         self,
@@ -85,6 +88,7 @@ class NNPolicy(ABC):
         self.iterations_done = 0
         self.env_steps = 0
         self._envs: list[gym.Env[np.ndarray, np.ndarray]] = []
+        self._default_simulator: BatchSimulator | None = None
         self._predict_rng = np.random.default_rng([self.config.seed, 3])
 
     # ----- what a subclass supplies -------------------------------------------------------
@@ -120,10 +124,13 @@ class NNPolicy(ABC):
             sticky=sticky,
         )
 
-    def _batch_envs(self, count: int) -> list[gym.Env[np.ndarray, np.ndarray]]:
-        while len(self._envs) < count:
-            self._envs.append(self.make_env())
-        return self._envs[:count]
+    def _simulator(self) -> BatchSimulator:
+        """The batch that training and evaluation run on: MuJoCo's own where it applies."""
+        if len(self._envs) < self.config.batch_episodes:
+            self._envs = [self.make_env() for _ in range(self.config.batch_episodes)]
+            self._default_simulator = make_simulator(self._envs, self.config.simulator)
+        assert self._default_simulator is not None
+        return self._default_simulator
 
     # ----- the protocol -------------------------------------------------------------------
     def _noise_fn(self, explore: bool) -> Callable[[np.random.Generator, int, int], np.ndarray]:
@@ -148,11 +155,11 @@ class NNPolicy(ABC):
         episodes: list[Episode] = []
         width = self.config.batch_episodes
         noise_fn = self._noise_fn(explore)
+        simulator = (
+            make_simulator(envs, self.config.simulator) if envs is not None else self._simulator()
+        )
         for first in range(0, count, width):
             numbers = range(first, min(first + width, count))
-            batch_envs = (
-                envs[: len(numbers)] if envs is not None else self._batch_envs(len(numbers))
-            )
             plans = [
                 plan_episode(
                     self.config.seed,
@@ -166,7 +173,7 @@ class NNPolicy(ABC):
                 for n in numbers
             ]
             retriever = self if len(self.index) > 0 else None
-            batch = run_batch(batch_envs, plans, retriever)
+            batch = run_batch(simulator, plans, retriever, self.action_space)
             self.env_steps += sum(len(e.actions) for e in batch) * self.config.action_repeat
             if explore:
                 self.store([e for e in batch if e.total_return >= self.config.threshold])

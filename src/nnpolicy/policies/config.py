@@ -45,6 +45,8 @@ class NNConfig:
     """Issue each action this many times (the paper's Cart Pole used 4)."""
     max_episode_steps: int | None = None
     """Horizon in environment steps; None keeps the environment's registered one."""
+    simulator: str = "auto"
+    """auto: MuJoCo's own batch for the MuJoCo tasks (same episodes, faster); gymnasium."""
 
     def __post_init__(self) -> None:
         problems = []
@@ -64,6 +66,8 @@ class NNConfig:
             problems.append(f"buffer_size must be >= 1 or None, got {self.buffer_size}")
         if self.max_episode_steps is not None and self.max_episode_steps < 1:
             problems.append(f"max_episode_steps must be >= 1, got {self.max_episode_steps}")
+        if self.simulator not in ("auto", "gymnasium"):
+            problems.append(f"simulator must be auto or gymnasium, got {self.simulator!r}")
         if self.seed < 0:
             problems.append(f"seed must be >= 0, got {self.seed}")
         if problems:

@@ -19,6 +19,7 @@ class NN1(NNPolicy):
     and doing nothing adds no energy to the system.
     """
 
+    open_loop: bool = True
     kind: ClassVar[str] = "nn1"
 
     @property

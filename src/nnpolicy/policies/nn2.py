@@ -29,6 +29,7 @@ class NN2(NNPolicy):
     tuple is kept (``buffer.returns_to_go()``) but, as in the paper, not used for retrieval.
     """
 
+    open_loop: bool = False
     kind: ClassVar[str] = "nn2"
 
     @property

@@ -7,7 +7,7 @@ is also what makes a resumed run equal an uninterrupted one.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.rollout.simulators import BatchSimulator
 
 TRAIN, EVALUATE, EVALUATE_SAVED = 0, 1, 2
 
@@ -57,6 +58,9 @@ class Episode:
 class Retriever(Protocol):
     """What a policy does at the start of a batch of episodes and at every step."""
 
+    open_loop: bool
+    """True when ``begin`` returns the whole action sequences (b, horizon, act) (NN-1)."""
+
     def begin(self, first_observations: np.ndarray) -> Any:
         """Per-batch retrieval state for episodes starting from ``first_observations`` (b, obs)."""
         ...
@@ -90,51 +94,81 @@ def plan_episode(
 
 
 def run_batch(
-    envs: Sequence[gym.Env[np.ndarray, np.ndarray]],
+    simulator: BatchSimulator,
     plans: Sequence[EpisodePlan],
     retriever: Retriever | None,
+    action_space: gym.spaces.Box,
 ) -> list[Episode]:
-    """Run ``len(plans)`` episodes side by side, one env each, asking one batched query a step.
+    """Run ``len(plans)`` episodes side by side, asking one batched query a step.
 
     ``retriever`` None means an empty buffer: each episode takes its uniform random actions.
+    Fixed action sequences (those, or an open-loop retriever's) go to the simulator's
+    ``open_loop`` when it has one.
     """
-    count = len(plans)
-    space = envs[0].action_space
-    assert isinstance(space, gym.spaces.Box)
-    low, high = space.low.astype(np.float64), space.high.astype(np.float64)
+    low, high = action_space.low.astype(np.float64), action_space.high.astype(np.float64)
     horizon = len(plans[0].noise)
-    observations = np.stack([envs[i].reset(seed=plans[i].reset_seed)[0] for i in range(count)])
-    _check_finite(observations, 0)
+    first = simulator.reset([plan.reset_seed for plan in plans])
+    _check_finite(first, 0)
     noise = np.stack([plan.noise for plan in plans])
-    random_actions = np.stack([plan.random_actions for plan in plans])
-    state = retriever.begin(observations) if retriever is not None else None
-    trace_obs = np.zeros((count, horizon, observations.shape[1]))
+    if retriever is None:
+        fixed: np.ndarray | None = np.stack([plan.random_actions for plan in plans])
+    elif retriever.open_loop:
+        fixed = np.clip(retriever.begin(first) + noise, low, high)
+    else:
+        fixed = None
+    if fixed is not None:
+        replayed = simulator.open_loop(fixed)
+        if replayed is not None:
+            observations, rewards, lengths, success = replayed
+            _check_finite(observations, 1)
+            return [
+                Episode(
+                    observations[i, : lengths[i]],
+                    fixed[i, : lengths[i]],
+                    rewards[i, : lengths[i]],
+                    bool(success[i]),
+                )
+                for i in range(len(plans))
+            ]
+        return _closed_loop(
+            simulator, first, lambda obs, step, rows: fixed[rows, step], low, high, horizon
+        )
+    state = retriever.begin(first)  # type: ignore[union-attr]
+
+    def retrieve(observations: np.ndarray, step: int, rows: np.ndarray) -> np.ndarray:
+        assert retriever is not None
+        return retriever.act(state, observations, step, rows) + noise[rows, step]
+
+    return _closed_loop(simulator, first, retrieve, low, high, horizon)
+
+
+def _closed_loop(
+    simulator: BatchSimulator,
+    first: np.ndarray,
+    choose: Callable[[np.ndarray, int, np.ndarray], np.ndarray],
+    low: np.ndarray,
+    high: np.ndarray,
+    horizon: int,
+) -> list[Episode]:
+    count = len(first)
+    trace_obs = np.zeros((count, horizon, first.shape[1]))
     trace_act = np.zeros((count, horizon, len(low)))
     trace_rew = np.zeros((count, horizon))
     lengths = np.zeros(count, dtype=np.int64)
     success = np.zeros(count, dtype=bool)
+    observations = first.copy()
     alive = np.arange(count)
     for step in range(horizon):
-        if retriever is None:
-            actions = random_actions[alive, step]
-        else:
-            actions = retriever.act(state, observations[alive], step, alive) + noise[alive, step]
-        actions = np.clip(actions, low, high)
-        still_alive = []
-        for row, env_index in enumerate(alive):
-            trace_obs[env_index, step] = observations[env_index]
-            trace_act[env_index, step] = actions[row]
-            observation, reward, terminated, truncated, info = envs[int(env_index)].step(
-                actions[row]
-            )
-            observations[env_index] = observation
-            trace_rew[env_index, step] = reward
-            lengths[env_index] = step + 1
-            success[env_index] |= bool(info.get("is_success", False))
-            if not (terminated or truncated):
-                still_alive.append(env_index)
-        _check_finite(observations[alive], step + 1)
-        alive = np.array(still_alive, dtype=np.int64)
+        actions = np.clip(choose(observations[alive], step, alive), low, high)
+        trace_obs[alive, step] = observations[alive]
+        trace_act[alive, step] = actions
+        new_obs, rewards, ended, held = simulator.step(alive, actions)
+        _check_finite(new_obs, step + 1)
+        observations[alive] = new_obs
+        trace_rew[alive, step] = rewards
+        success[alive] |= held
+        lengths[alive] = step + 1
+        alive = alive[~ended]
         if len(alive) == 0:
             break
     return [

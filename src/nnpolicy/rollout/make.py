@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -12,6 +13,7 @@ from gymnasium.wrappers import StickyAction
 import nnpolicy.envs  # noqa: F401  registers the nnpolicy/ tasks
 from nnpolicy.envs import ActionRepeat
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.rollout.simulators import BatchSimulator, GymnasiumBatch
 
 
 def make_env(
@@ -75,3 +77,22 @@ def horizon(env: gym.Env[Any, Any], action_repeat: int) -> int:
     """Most decisions an episode can take."""
     assert env.spec is not None and env.spec.max_episode_steps is not None
     return -(-int(env.spec.max_episode_steps) // action_repeat)
+
+
+SIMULATORS = ("auto", "gymnasium")
+
+
+def make_simulator(
+    envs: Sequence[gym.Env[np.ndarray, np.ndarray]], kind: str = "auto"
+) -> BatchSimulator:
+    """A batch over ``envs``: MuJoCo's own for the MuJoCo tasks under ``auto``, else Gymnasium.
+
+    Both give the same episodes bit for bit; the MuJoCo batch is faster.
+    """
+    if kind not in SIMULATORS:
+        raise NNPolicyError(f"unknown simulator {kind!r}; choose one of {', '.join(SIMULATORS)}")
+    from nnpolicy.rollout import mujoco_batch
+
+    if kind == "auto" and mujoco_batch.supports(envs[0]):
+        return mujoco_batch.MujocoBatch(envs)
+    return GymnasiumBatch(envs)

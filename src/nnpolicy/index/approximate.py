@@ -1,0 +1,146 @@
+"""Approximate search for large buffers: faiss's inverted-file index, and the automatic choice.
+
+State histories lie on a low-dimensional set, so an inverted file (k-means cells, a few probed
+per query) finds the exact nearest neighbour almost always; the automatic index measures how
+often on the keys it holds, and records it, each time it (re)builds.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import faiss
+import numpy as np
+
+from nnpolicy.index.base import as_keys
+from nnpolicy.index.exact import FlatIndex
+
+RECALL_QUERIES = 256
+
+
+class IVFIndex:
+    """``faiss.IndexIVFFlat``: keys in k-means cells, ``nprobe`` cells searched per query.
+
+    It needs training on a sample of keys before the first ``add``; ``from_keys`` does both.
+    """
+
+    def __init__(self, dim: int, nlist: int, nprobe: int = 8):
+        self.dim = dim
+        self.nlist = nlist
+        self._quantizer = faiss.IndexFlatL2(dim)
+        self._index = faiss.IndexIVFFlat(self._quantizer, dim, nlist)
+        self._index.nprobe = min(nprobe, nlist)
+        self._index.make_direct_map()  # so that the keys can be read back for retraining
+
+    @classmethod
+    def from_keys(cls, keys: np.ndarray, nprobe: int = 8, seed: int = 0) -> IVFIndex:
+        """Train on (a sample of) ``keys`` and add them all; about 4 sqrt(n) cells."""
+        keys = as_keys(keys, keys.shape[1])
+        nlist = max(1, min(int(4 * math.sqrt(len(keys))), len(keys) // 39))
+        index = cls(keys.shape[1], nlist, nprobe)
+        sample_size = min(len(keys), 64 * nlist)
+        sample = np.random.default_rng(seed).choice(len(keys), sample_size, replace=False)
+        index._index.cp.seed = seed
+        index._index.train(keys[np.sort(sample)])
+        index.add(keys)
+        return index
+
+    def __len__(self) -> int:
+        return int(self._index.ntotal)
+
+    def add(self, keys: np.ndarray) -> None:
+        """Append ``keys`` (the cells stay as trained)."""
+        self._index.add(as_keys(keys, self.dim))
+
+    def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Approximate nearest stored key of each query."""
+        if len(self) == 0:
+            raise ValueError("search in an empty index")
+        distances, rows = self._index.search(as_keys(queries, self.dim), 1)
+        return distances[:, 0], rows[:, 0].astype(np.int64)
+
+    def all_keys(self) -> np.ndarray:
+        """Every stored key, in row order."""
+        return self._index.reconstruct_n(0, len(self))
+
+    def reset(self) -> None:
+        """Remove every key (the cells stay as trained)."""
+        self._index.reset()
+
+    def describe(self) -> dict[str, Any]:
+        """Backend and settings, for a run's metadata."""
+        return {"backend": "ivf", "nlist": self.nlist, "nprobe": int(self._index.nprobe)}
+
+
+def measured_recall(index: Any, keys: np.ndarray, seed: int = 0) -> float:
+    """Fraction of queries near stored keys for which ``index`` finds the exact nearest one.
+
+    Queries are stored keys moved by 5% of each coordinate's spread: near the data, as the
+    states met while acting are, but not on it. A tie in distance counts as found.
+    """
+    rng = np.random.default_rng(seed)
+    picks = rng.choice(len(keys), min(RECALL_QUERIES, len(keys)), replace=False)
+    spread = keys.std(axis=0) + 1e-12
+    queries = keys[picks] + 0.05 * spread * rng.standard_normal((len(picks), keys.shape[1]))
+    exact = FlatIndex(keys.shape[1])
+    exact.add(keys)
+    true_distances, true_rows = exact.search(queries)
+    distances, rows = index.search(queries)
+    found = (rows == true_rows) | (distances <= true_distances * (1 + 1e-6))
+    return float(found.mean())
+
+
+class AutoIndex:
+    """Exact search while small; an inverted file once it holds ``switch_at`` keys.
+
+    The inverted file is retrained whenever the number of keys has grown ``growth`` times since
+    its last training, so its cells keep fitting the data; each (re)build measures recall.
+    """
+
+    def __init__(self, dim: int, switch_at: int = 50_000, nprobe: int = 8, growth: float = 4.0):
+        self.dim = dim
+        self.switch_at = switch_at
+        self.nprobe = nprobe
+        self.growth = growth
+        self._exact: FlatIndex | None = FlatIndex(dim)
+        self._ivf: IVFIndex | None = None
+        self._trained_at = 0
+        self.recall: float | None = None
+
+    def __len__(self) -> int:
+        return len(self._ivf) if self._ivf is not None else len(self._exact or [])
+
+    def add(self, keys: np.ndarray) -> None:
+        """Append ``keys``, switching to (or retraining) the inverted file when due."""
+        if self._ivf is None:
+            assert self._exact is not None
+            self._exact.add(keys)
+            if len(self._exact) >= self.switch_at:
+                self._build(self._exact.all_keys())
+        else:
+            self._ivf.add(keys)
+            if len(self._ivf) >= self.growth * self._trained_at:
+                self._build(self._ivf.all_keys())
+
+    def _build(self, keys: np.ndarray) -> None:
+        self._ivf = IVFIndex.from_keys(keys, self.nprobe)
+        self._exact = None
+        self._trained_at = len(keys)
+        self.recall = measured_recall(self._ivf, keys)
+
+    def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest stored key of each query (approximate once switched)."""
+        active = self._ivf if self._ivf is not None else self._exact
+        assert active is not None
+        return active.search(queries)
+
+    def reset(self) -> None:
+        """Remove every key and go back to exact search."""
+        self._exact, self._ivf, self._trained_at, self.recall = FlatIndex(self.dim), None, 0, None
+
+    def describe(self) -> dict[str, Any]:
+        """Which backend is active, and its measured recall once approximate."""
+        if self._ivf is None:
+            return {"backend": "exact", "switch_at": self.switch_at}
+        return {**self._ivf.describe(), "recall": self.recall, "trained_on": self._trained_at}
