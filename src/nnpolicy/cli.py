@@ -183,6 +183,83 @@ def cmd_plot(args: argparse.Namespace) -> None:
     console.print(f"wrote {out}")
 
 
+def cmd_reproduce(args: argparse.Namespace) -> None:
+    """Run the paper's experiments and write the report."""
+    import shlex
+    import time
+
+    from nnpolicy.experiments.reproduce import reproduce
+
+    only = tuple(part.strip() for part in args.only.split(",") if part.strip())
+    state = {"total": 0.0, "done": 0, "running": 0, "runs": 0}
+    started = time.perf_counter()
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.fields[counts]}"),
+        TimeRemainingColumn(),
+        console=console,
+    ) as progress:
+        bar = progress.add_task("reproduce", total=None, counts="planning")
+
+        def show() -> None:
+            left = state["runs"] - state["done"] - state["running"]
+            progress.update(
+                bar, counts=f"{state['done']} done, {state['running']} running, {left} left"
+            )
+
+        def on_plan(requests: list) -> None:  # type: ignore[type-arg]
+            state["runs"] = len(requests)
+            progress.update(bar, total=sum(r.cost for r in requests))
+            show()
+
+        def on_start(request) -> None:  # type: ignore[no-untyped-def]
+            state["running"] += 1
+            show()
+
+        def on_done(request) -> None:  # type: ignore[no-untyped-def]
+            if state["running"] and (Path(args.out) / "runs" / request.name).exists():
+                state["running"] = max(0, state["running"] - 1)
+            state["done"] += 1
+            progress.advance(bar, request.cost)
+            show()
+
+        command = "nnpolicy " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+        report = reproduce(
+            Path(args.out),
+            quick=args.quick,
+            seeds=args.seeds,
+            only=only,
+            workers=args.workers,
+            backend=args.backend,
+            ray_address=args.ray_address,
+            command=command,
+            force=args.force,
+            on_plan=on_plan,
+            on_start=on_start,
+            on_done=on_done,
+        )
+    console.print(f"report: {report} ({time.perf_counter() - started:.0f} s)")
+
+
+def cmd_video(args: argparse.Namespace) -> None:
+    """Write a video of a run's final policy."""
+    from nnpolicy.analysis.frames import episode_frames, write_video
+    from nnpolicy.experiments.run_folder import CHECKPOINT, read_spec
+    from nnpolicy.policies import NNPolicy
+
+    folder = Path(args.run)
+    read_spec(folder)
+    policy = NNPolicy.load(folder / CHECKPOINT)
+    frames, outcomes = [], []
+    for number in range(args.episodes):
+        episode, success = episode_frames(policy, number, size=args.size)
+        frames.extend(episode)
+        outcomes.append("success" if success else "failure")
+    path = write_video(frames, Path(args.out), fps=args.fps)
+    console.print(f"wrote {path}: {args.episodes} evaluation episodes ({', '.join(outcomes)})")
+
+
 def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     from nnpolicy.index import INDEX_KINDS
     from nnpolicy.policies.config import NOISE_KINDS, POLICY_KINDS
@@ -214,7 +291,12 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
     train.add_argument("--batch-episodes", type=int, default=10, help="episodes run together")
     train.add_argument("--action-repeat", type=int, default=1)
     train.add_argument("--max-episode-steps", type=int, default=None, help="override the horizon")
-    train.add_argument("--index", choices=INDEX_KINDS, default="exact")
+    train.add_argument(
+        "--index",
+        choices=INDEX_KINDS,
+        default="auto",
+        help="auto: exact below 50,000 keys, IVF above",
+    )
     train.add_argument("--env-kwargs", default=None, help="JSON object passed to gymnasium.make")
     train.add_argument("--resume", action="store_true", help="continue the run in --out")
     train.add_argument("--force", action="store_true", help="replace what --out holds")
@@ -245,6 +327,35 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--out", default="success.png", help="PNG file to write")
     plot.add_argument("--title", default=None)
     plot.set_defaults(func=cmd_plot)
+    reproduce = sub.add_parser(
+        "reproduce",
+        help="run the paper's experiments and write the report",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    reproduce.add_argument("--out", required=True, help="sweep folder (runs/, figures, report)")
+    reproduce.add_argument(
+        "--quick", action="store_true", help="the same experiments, smaller: a few minutes"
+    )
+    reproduce.add_argument(
+        "--seeds", type=int, default=None, help="seeds per setting (default 5, or 2 with --quick)"
+    )
+    reproduce.add_argument(
+        "--only", default="fig2,fig3,fig4,table1", help="comma-separated experiments"
+    )
+    reproduce.add_argument("--workers", type=int, default=2, help="runs at a time")
+    reproduce.add_argument("--backend", choices=("local", "ray"), default="local")
+    reproduce.add_argument("--ray-address", default=None, help="join this Ray cluster")
+    reproduce.add_argument(
+        "--force", action="store_true", help="discard runs in --out made with other settings"
+    )
+    reproduce.set_defaults(func=cmd_reproduce)
+    video = sub.add_parser("video", help="write a video of a run's final policy")
+    video.add_argument("run", help="run folder")
+    video.add_argument("--out", required=True, help=".mp4 or .gif file")
+    video.add_argument("--episodes", type=int, default=1)
+    video.add_argument("--fps", type=int, default=30)
+    video.add_argument("--size", type=int, default=240, help="frame width and height")
+    video.set_defaults(func=cmd_video)
     return parser
 
 

@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.index.approximate import AutoIndex, IVFIndex, measured_recall
+from nnpolicy.index.approximate import (
+    AutoIndex,
+    IVFIndex,
+    measured_recall,
+    recall_against_exact,
+)
 from nnpolicy.index.base import NeighbourIndex
 from nnpolicy.index.exact import BruteForceIndex, FlatIndex
 
@@ -36,4 +41,5 @@ __all__ = [
     "NeighbourIndex",
     "make_index",
     "measured_recall",
+    "recall_against_exact",
 ]

@@ -39,9 +39,10 @@ class IVFIndex:
         keys = as_keys(keys, keys.shape[1])
         nlist = max(1, min(int(4 * math.sqrt(len(keys))), len(keys) // 39))
         index = cls(keys.shape[1], nlist, nprobe)
-        sample_size = min(len(keys), 64 * nlist)
+        sample_size = min(len(keys), 40 * nlist)
         sample = np.random.default_rng(seed).choice(len(keys), sample_size, replace=False)
         index._index.cp.seed = seed
+        index._index.cp.niter = 10
         index._index.train(keys[np.sort(sample)])
         index.add(keys)
         return index
@@ -74,21 +75,29 @@ class IVFIndex:
 
 
 def measured_recall(index: Any, keys: np.ndarray, seed: int = 0) -> float:
-    """Fraction of queries near stored keys for which ``index`` finds the exact nearest one.
+    """Fraction of queries near the stored keys for which ``index`` finds the exact nearest.
 
-    Queries are stored keys moved by 5% of each coordinate's spread: near the data, as the
-    states met while acting are, but not on it. A tie in distance counts as found.
+    Each query is a stored key moved, in a random direction, by that key's distance to its
+    nearest other key: as far from the data as the data are from each other, which is where the
+    states met while acting lie. A tie in distance counts as found.
     """
     rng = np.random.default_rng(seed)
-    picks = rng.choice(len(keys), min(RECALL_QUERIES, len(keys)), replace=False)
-    spread = keys.std(axis=0) + 1e-12
-    queries = keys[picks] + 0.05 * spread * rng.standard_normal((len(picks), keys.shape[1]))
-    exact = FlatIndex(keys.shape[1])
-    exact.add(keys)
-    true_distances, true_rows = exact.search(queries)
+    keys = as_keys(keys, keys.shape[1])
+    picks = keys[np.sort(rng.choice(len(keys), min(RECALL_QUERIES, len(keys)), replace=False))]
+    gaps, _ = faiss.knn(picks, keys, 2)  # the first neighbour is the key itself
+    direction = rng.standard_normal(picks.shape)
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    return recall_against_exact(index, picks + np.sqrt(gaps[:, 1:2]) * direction, keys)
+
+
+def recall_against_exact(index: Any, queries: np.ndarray, keys: np.ndarray) -> float:
+    """Fraction of ``queries`` whose nearest key ``index`` finds, judged by exact search."""
+    queries, keys = as_keys(queries, keys.shape[1]), as_keys(keys, keys.shape[1])
+    true_distances, true_rows = faiss.knn(queries, keys, 1)
     distances, rows = index.search(queries)
-    found = (rows == true_rows) | (distances <= true_distances * (1 + 1e-6))
-    return float(found.mean())
+    # Distances are float32 sums computed in different orders: allow for their rounding.
+    tie = distances <= true_distances[:, 0] * (1 + 1e-3) + 1e-9
+    return float(np.mean((rows == true_rows[:, 0]) | tie))
 
 
 class AutoIndex:

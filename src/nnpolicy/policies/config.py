@@ -39,7 +39,7 @@ class NNConfig:
     """Episodes advanced together; the buffer takes in a batch's successes when it ends."""
     seed: int = 0
     """Root seed: fixes every episode's start, noise and random action."""
-    index: str = "exact"
+    index: str = "auto"
     """Nearest-neighbour backend (see ``nnpolicy.index``)."""
     action_repeat: int = 1
     """Issue each action this many times (the paper's Cart Pole used 4)."""

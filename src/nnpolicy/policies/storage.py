@@ -72,6 +72,7 @@ def save_policy(policy: NNPolicy, folder: Path) -> Path:
         "iterations_done": policy.iterations_done,
         "env_steps": policy.env_steps,
         "buffer_sha256": sha256(arrays),
+        "index": policy.index.describe(),
     }
     write_json_atomic(folder / META_FILE, meta)
     return folder

@@ -42,7 +42,9 @@ class MujocoBatch:
         self.envs = list(envs)
         self.task: Any = cast(Any, self.envs[0].unwrapped)
         self.frame_skip = int(self.task.frame_skip)
-        threads = nthread if nthread is not None else min(len(self.envs), os.cpu_count() or 1)
+        if nthread is None:  # NNPOLICY_THREADS caps it when several runs share the cores
+            nthread = int(os.environ.get("NNPOLICY_THREADS", os.cpu_count() or 1))
+        threads = max(1, min(len(self.envs), nthread))
         self.batch = Batch(self.task.model, nsim=len(self.envs), nthread=threads, persistent=True)
         self._state = {name: self.batch.bind(name) for name in (*STATE_FIELDS, "time", "ctrl")}
         self._first = np.zeros((0, 0))

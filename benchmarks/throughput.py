@@ -1,0 +1,167 @@
+"""Collection speed of NN-1 and NN-2 against the simulator's own limits, measured in one run.
+
+Usage: python benchmarks/throughput.py [--json] [--quick]
+
+Prints a table (or, with --json, one JSON object) with:
+  rollout_limit_steps_s      mujoco.rollout, random controls, HalfCheetah, all cores
+  gym_step_rate_steps_s      one Gymnasium HalfCheetah-v5 env, random actions
+  nn1_collect_steps_s        NN-1 training collection on Sparse Half-Cheetah, non-empty buffer
+  nn1_over_rollout_limit     the ratio of the two
+  nn2_collect_steps_s_1e4 / _1e5 / _1e6   NN-2 training collection with that many stored tuples
+  nn2_1e6_over_gym_step_rate
+  query_ms_batch100_1e6      one batched query of 100 state histories against 1e6 tuples
+  query_ms_batch100_1e6_exact   the same with exact faiss search, for reference
+  ivf_recall_1e6_random_states / _acting   how often the approximate index returns the exact
+                             nearest tuple, for histories of fresh random episodes, and for
+                             those NN-2 itself meets while acting
+  bytes_per_tuple_1e6        resident memory of the NN-2 buffer and index, per stored tuple
+  nn2_1e6_memory_mib         the same, in all
+  sb3_sac_steps_s            Stable-Baselines3 SAC on HalfCheetah-v5 (when it is installed)
+Stored tuples are real: state histories of random-action Half-Cheetah episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import gc
+import json
+import os
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+import nnpolicy  # noqa: F401  registers the tasks
+from nnpolicy.index import FlatIndex, recall_against_exact
+from nnpolicy.policies import NN1, NN2, NNConfig, state_histories
+from nnpolicy.rollout.episodes import EVALUATE, TRAIN
+
+CHEETAH = "nnpolicy/SparseHalfCheetah-v0"
+
+
+def resident_bytes() -> int:
+    """Resident memory after handing freed heap pages back to the system."""
+    gc.collect()
+    ctypes.CDLL("libc.so.6").malloc_trim(0)
+    with open("/proc/self/statm") as handle:
+        return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def rollout_limit(rollouts: int, steps: int) -> float:
+    env = gym.make("HalfCheetah-v5").unwrapped
+    model, skip = env.model, env.frame_skip
+    threads = os.cpu_count() or 1
+    datas = [mujoco.MjData(model) for _ in range(threads)]
+    state = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    mujoco.mj_getState(model, env.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    controls = np.random.default_rng(0).uniform(-1, 1, (rollouts, steps, model.nu))
+    controls = np.repeat(controls, skip, axis=1)
+    initial = np.tile(state, (rollouts, 1))
+    rollout.rollout(model, datas, initial, controls[:, :10])  # warm the thread pool
+    start = time.perf_counter()
+    rollout.rollout(model, datas, initial, controls)
+    return rollouts * steps / (time.perf_counter() - start)
+
+
+def gym_step_rate(steps: int) -> float:
+    env = gym.make("HalfCheetah-v5")
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, 6))
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def collect_rate(policy, episodes: int, iteration: int) -> float:
+    start = time.perf_counter()
+    batch = policy.run_episodes(episodes, TRAIN, iteration, explore=True)
+    return sum(len(e.actions) for e in batch) / (time.perf_counter() - start)
+
+
+def random_episodes(policy, count: int, iteration: int):
+    """Random-action episodes (the buffer of ``policy`` must be empty or they use it)."""
+    saved, policy.index = policy.index, FlatIndex(policy.key_size)  # empty: uniform actions
+    try:
+        return policy.run_episodes(count, EVALUATE, iteration, explore=False)
+    finally:
+        policy.index = saved
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--quick", action="store_true", help="stop NN-2 at 1e5 tuples")
+    args = parser.parse_args()
+    out: dict[str, float] = {}
+    out["rollout_limit_steps_s"] = rollout_limit(100, 1000)
+    out["gym_step_rate_steps_s"] = gym_step_rate(20_000)
+
+    nn1 = NN1(CHEETAH, NNConfig(batch_episodes=100, seed=0))
+    nn1.store(random_episodes(nn1, 100, 0))  # stored regardless of success: a non-empty buffer
+    out["nn1_collect_steps_s"] = collect_rate(nn1, 100, 1)
+    out["nn1_over_rollout_limit"] = out["nn1_collect_steps_s"] / out["rollout_limit_steps_s"]
+
+    nn2 = NN2(CHEETAH, NNConfig(batch_episodes=100, seed=0, max_episode_steps=200))
+    before = resident_bytes()
+    sizes = (10_000, 100_000) if args.quick else (10_000, 100_000, 1_000_000)
+    filler = 0
+    for size in sizes:
+        while nn2.buffer.steps < size:
+            need = (size - nn2.buffer.steps) // 200
+            nn2.store(random_episodes(nn2, min(need, 1000), 100 + filler))
+            filler += 1
+        label = f"{size:.0e}".replace("+0", "")
+        out[f"nn2_collect_steps_s_{label}"] = collect_rate(nn2, 100, 2)
+    if not args.quick:
+        memory = resident_bytes() - before
+        out["nn2_1e6_memory_mib"] = memory / 2**20
+        out["bytes_per_tuple_1e6"] = memory / nn2.buffer.steps
+        out["nn2_1e6_over_gym_step_rate"] = (
+            out["nn2_collect_steps_s_1e6"] / out["gym_step_rate_steps_s"]
+        )
+        fresh = random_episodes(nn2, 5, 999)
+        queries = np.concatenate([state_histories(e.observations, 4) for e in fresh])
+        queries = queries[np.random.default_rng(0).choice(len(queries), 100, replace=False)]
+        start = time.perf_counter()
+        nn2.index.search(queries)
+        out["query_ms_batch100_1e6"] = 1000 * (time.perf_counter() - start)
+        keys = nn2.keys(0).astype(np.float32)
+        exact = FlatIndex(nn2.key_size)
+        exact.add(keys)
+        start = time.perf_counter()
+        exact.search(queries)
+        out["query_ms_batch100_1e6_exact"] = 1000 * (time.perf_counter() - start)
+        out["ivf_recall_1e6_random_states"] = recall_against_exact(nn2.index, queries, keys)
+        acting = nn2.run_episodes(5, EVALUATE, 998, explore=False)  # histories NN-2 meets
+        visited = np.concatenate([state_histories(e.observations, 4) for e in acting])
+        out["ivf_recall_1e6_acting"] = recall_against_exact(nn2.index, visited, keys)
+        out["index_1e6"] = nn2.index.describe()  # type: ignore[assignment]
+    try:
+        import torch
+        from stable_baselines3 import SAC
+
+        torch.set_num_threads(1)
+        model = SAC("MlpPolicy", "HalfCheetah-v5", learning_starts=100, seed=0, verbose=0)
+        start = time.perf_counter()
+        model.learn(1000)
+        out["sb3_sac_steps_s"] = 1000 / (time.perf_counter() - start)
+    except ImportError:
+        pass
+    if args.json:
+        print(json.dumps(out))
+        return
+    for key, value in out.items():
+        shown = f"{value:,.3f}" if isinstance(value, float) else str(value)
+        print(f"{key:32s} {shown:>14s}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,86 @@
+"""Watching a policy: the frames of an evaluation episode, as a video or a strip of stills."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from nnpolicy.errors import NNPolicyError  # noqa: E402
+from nnpolicy.policies import NNPolicy  # noqa: E402
+from nnpolicy.rollout.episodes import EVALUATE_SAVED, plan_episode  # noqa: E402
+from nnpolicy.rollout.make import make_env  # noqa: E402
+
+
+def episode_frames(
+    policy: NNPolicy, number: int = 0, size: int = 240
+) -> tuple[list[np.ndarray], bool]:
+    """RGB frames of evaluation episode ``number`` (as ``evaluate`` runs it), and its success."""
+    env = make_env(
+        policy.env_id,
+        {**policy.env_kwargs, "render_mode": "rgb_array", "width": size, "height": size},
+        action_repeat=policy.config.action_repeat,
+        max_episode_steps=policy.config.max_episode_steps,
+    )
+    plan = plan_episode(
+        policy.config.seed,
+        EVALUATE_SAVED,
+        0,
+        number,
+        steps=1,
+        action_space=policy.action_space,
+        noise_fn=lambda rng, steps, size: np.zeros((steps, size)),
+    )
+    observation, _ = env.reset(seed=plan.reset_seed)
+    frames = [env.render()]
+    state, total, done = None, 0.0, False
+    while not done:
+        action, state = policy.predict(observation, state)
+        observation, reward, terminated, truncated, _ = env.step(action)
+        frames.append(env.render())
+        total += float(reward)
+        done = terminated or truncated
+    env.close()
+    return [np.asarray(frame) for frame in frames], total >= policy.config.threshold
+
+
+def write_video(frames: list[np.ndarray], path: Path, fps: int = 30) -> Path:
+    """Write ``frames`` as an mp4 (needs imageio-ffmpeg) or a GIF, by ``path``'s suffix."""
+    try:
+        import imageio.v3 as iio
+    except ImportError:
+        raise NNPolicyError("videos need imageio: pip install 'nnpolicy[video]'") from None
+    path.parent.mkdir(parents=True, exist_ok=True)
+    suffix = path.suffix.lower()
+    if suffix == ".gif":
+        iio.imwrite(path, np.stack(frames), duration=1000 / fps, loop=0)
+    elif suffix == ".mp4":
+        try:
+            iio.imwrite(path, np.stack(frames), fps=fps, codec="libx264", macro_block_size=8)
+        except (ImportError, OSError, RuntimeError) as error:
+            raise NNPolicyError(
+                f"cannot write mp4 ({error}); pip install imageio-ffmpeg, or write a .gif"
+            ) from None
+    else:
+        raise NNPolicyError(f"video file must end in .mp4 or .gif, got {path.name}")
+    return path
+
+
+def write_strip(frames: list[np.ndarray], path: Path, title: str, count: int = 6) -> Path:
+    """A row of ``count`` evenly spaced frames, as a PNG."""
+    picks = np.linspace(0, len(frames) - 1, count).round().astype(int)
+    figure, axes = plt.subplots(1, count, figsize=(1.8 * count, 2.1))
+    for axis, pick in zip(np.atleast_1d(axes), picks, strict=True):
+        axis.imshow(frames[pick])
+        axis.set_title(f"step {pick}", fontsize=7)
+        axis.axis("off")
+    figure.suptitle(title, fontsize=9)
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+    return path

@@ -1,0 +1,70 @@
+"""Metrics of runs and their confidence intervals across seeds (pure functions)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.stats import bootstrap
+
+from nnpolicy.errors import NNPolicyError
+
+FINAL_ITERATIONS = 3
+"""A run's final value is the mean of its last iterations, which steadies 100-episode noise."""
+
+
+def final_value(
+    rows: Sequence[dict[str, float]], column: str, last: int = FINAL_ITERATIONS
+) -> float:
+    """Mean of ``column`` over the last ``last`` iterations of one run."""
+    if not rows:
+        raise NNPolicyError("a run with no finished iteration has no final value")
+    return float(np.mean([row[column] for row in rows[-last:]]))
+
+
+def first_iteration_reaching(rows: Sequence[dict[str, float]], level: float) -> float:
+    """The first iteration whose evaluation success reached ``level``, or NaN if none did."""
+    for row in rows:
+        if row["eval_success_rate"] >= level:
+            return float(row["iteration"])
+    return float("nan")
+
+
+def mean_ci(
+    values: Sequence[float] | np.ndarray, confidence: float = 0.95
+) -> tuple[float, float, float]:
+    """Mean of per-seed ``values`` with a percentile-bootstrap confidence interval.
+
+    ``values`` must be one number per seed (a 1-D sequence); NaNs are an error, so that a seed
+    that never reached a level is counted by the caller rather than silently dropped.
+    """
+    array = np.asarray(values, dtype=np.float64)
+    if array.ndim != 1 or len(array) == 0:
+        raise NNPolicyError(f"expected one value per seed (a 1-D list), got shape {array.shape}")
+    if np.isnan(array).any():
+        raise NNPolicyError("mean_ci got NaN values; count or drop them before")
+    mean = float(array.mean())
+    if len(array) < 2 or np.all(array == array[0]):
+        return mean, mean, mean
+    result = bootstrap(
+        (array,),
+        np.mean,
+        confidence_level=confidence,
+        n_resamples=2000,
+        method="percentile",
+        random_state=np.random.default_rng(0),
+    )
+    return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def curve_band(
+    curves: Sequence[Sequence[float]], confidence: float = 0.95
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-iteration mean and interval of seeds' curves (truncated to the shortest)."""
+    if not curves:
+        raise NNPolicyError("no curves to summarise")
+    length = min(len(curve) for curve in curves)
+    matrix = np.array([list(curve)[:length] for curve in curves])  # seeds x iterations
+    stats = [mean_ci(matrix[:, i], confidence) for i in range(length)]
+    mean, low, high = (np.array(column) for column in zip(*stats, strict=True))
+    return mean, low, high

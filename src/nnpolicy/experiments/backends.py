@@ -1,0 +1,185 @@
+"""Running the requests of a sweep: in a local process pool, or on Ray.
+
+Runs are independent and each writes its own folder, so a sweep that is stopped and started
+again skips the finished runs and resumes the others from their last checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.parametric import read_result, train_ppo
+from nnpolicy.experiments.run_folder import CHECKPOINT, RunSpec, is_finished, train
+from nnpolicy.experiments.suite import RunRequest
+from nnpolicy.policies.storage import write_json_atomic
+
+BACKENDS = ("local", "ray")
+STICKY_FILE = "sticky.json"
+
+
+def limit_threads() -> None:
+    """One thread per run: runs already fill the cores side by side."""
+    os.environ["NNPOLICY_THREADS"] = "1"
+    import faiss
+
+    faiss.omp_set_num_threads(1)
+
+
+def is_done(request: RunRequest, folder: Path) -> bool:
+    """Whether the run's folder holds everything the request asks for."""
+    if request.policy == "ppo":
+        return read_result(folder) is not None
+    return is_finished(folder) and (not request.sticky or (folder / STICKY_FILE).is_file())
+
+
+def execute(request: RunRequest, folder: str) -> str:
+    """Do one request (in a worker): train, and evaluate with sticky actions when asked."""
+    limit_threads()
+    path = Path(folder)
+    if is_done(request, path):
+        return request.name
+    if request.policy == "ppo":
+        train_ppo(
+            request.env_id,
+            request.env_kwargs,
+            request.ppo_steps,
+            request.seed,
+            request.config.eval_episodes,
+            path,
+        )
+        return request.name
+    spec = RunSpec(
+        request.env_id, request.policy, request.config, request.iterations, request.env_kwargs
+    )
+    resume = (path / "config.json").is_file()
+    policy = train(path, spec, resume=resume, force=not resume)
+    if request.sticky:
+        from nnpolicy.policies import NNPolicy
+
+        policy = NNPolicy.load(path / CHECKPOINT)
+        records = []
+        for probability in request.sticky:
+            result = policy.evaluate(request.sticky_episodes, sticky=probability)
+            records.append(
+                {
+                    "sticky": probability,
+                    "success_rate": result.success_rate,
+                    "return_mean": result.return_mean,
+                    "episodes": request.sticky_episodes,
+                }
+            )
+        write_json_atomic(path / STICKY_FILE, records)
+    return request.name
+
+
+def run_requests(
+    requests: Sequence[RunRequest],
+    runs_root: Path,
+    *,
+    workers: int = 2,
+    backend: str = "local",
+    ray_address: str | None = None,
+    on_start: Callable[[RunRequest], None] | None = None,
+    on_done: Callable[[RunRequest], None] | None = None,
+) -> None:
+    """Run every request not yet done, ``workers`` at a time."""
+    if backend not in BACKENDS:
+        raise NNPolicyError(f"unknown backend {backend!r}; choose local or ray")
+    if workers < 1:
+        raise NNPolicyError(f"--workers must be >= 1, got {workers}")
+    pending = []
+    for request in requests:
+        if is_done(request, runs_root / request.name):
+            if on_done is not None:
+                on_done(request)
+        else:
+            pending.append(request)
+    if not pending:
+        return
+    if backend == "ray":
+        _run_on_ray(pending, runs_root, workers, ray_address, on_start, on_done)
+        return
+    by_future: dict[Future[str], RunRequest] = {}
+    queue = list(pending)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        while queue or by_future:
+            while queue and len(by_future) < workers:
+                request = queue.pop(0)
+                by_future[pool.submit(execute, request, str(runs_root / request.name))] = request
+                if on_start is not None:
+                    on_start(request)
+            finished, _ = wait(by_future, return_when=FIRST_COMPLETED)
+            for future in finished:
+                request = by_future.pop(future)
+                future.result()  # a failed run stops the sweep with its own error
+                if on_done is not None:
+                    on_done(request)
+
+
+def _run_on_ray(
+    pending: list[RunRequest],
+    runs_root: Path,
+    workers: int,
+    address: str | None,
+    on_start: Callable[[RunRequest], None] | None,
+    on_done: Callable[[RunRequest], None] | None,
+) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise NNPolicyError("the ray backend needs Ray: pip install 'nnpolicy[ray]'") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    remote = ray.remote(num_cpus=1)(execute)
+    try:
+        by_ref: dict[Any, RunRequest] = {}
+        queue = list(pending)
+        while queue or by_ref:
+            while queue and len(by_ref) < workers:
+                request = queue.pop(0)
+                by_ref[remote.remote(request, str(runs_root / request.name))] = request
+                if on_start is not None:
+                    on_start(request)
+            ready, _ = ray.wait(list(by_ref), num_returns=1)
+            for ref in ready:
+                request = by_ref.pop(ref)
+                ray.get(ref)
+                if on_done is not None:
+                    on_done(request)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def request_record(request: RunRequest) -> dict[str, Any]:
+    """A request as plain data (written into the sweep's plan file)."""
+    return {
+        "name": request.name,
+        "experiment": request.experiment,
+        "task": request.task,
+        "variant": request.variant,
+        "seed": request.seed,
+        "env_id": request.env_id,
+        "policy": request.policy,
+        "iterations": request.iterations,
+        "ppo_steps": request.ppo_steps,
+        "sticky": list(request.sticky),
+        "env_kwargs": request.env_kwargs,
+        "config": request.config.to_dict(),
+    }
+
+
+def write_plan(requests: Sequence[RunRequest], path: Path) -> None:
+    """Record what the sweep runs, for the report and for people."""
+    path.write_text(json.dumps([request_record(r) for r in requests], indent=1) + "\n")

@@ -1,0 +1,104 @@
+"""The parametric reference of Fig. 3: Stable-Baselines3's PPO (needs ``nnpolicy[baselines]``).
+
+The paper used ACKTR, a natural-gradient trust-region actor-critic that Stable-Baselines3 lacks;
+PPO is its nearest relative there (an on-policy actor-critic that keeps each update within a
+trust region, by clipping instead of by a natural gradient).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.policies.storage import write_json_atomic
+from nnpolicy.rollout.episodes import EVALUATE_SAVED, plan_episode
+from nnpolicy.rollout.make import make_env
+
+RESULT_FILE = "result.json"
+
+
+def require_baselines() -> Any:
+    """Import Stable-Baselines3 and torch, or say how to install them."""
+    try:
+        import stable_baselines3
+        import torch
+    except ImportError:
+        raise NNPolicyError(
+            "Fig. 3's parametric policy needs Stable-Baselines3 and torch: "
+            "pip install 'nnpolicy[baselines]' (or leave fig3 out with --only)"
+        ) from None
+    torch.set_num_threads(1)
+    return stable_baselines3
+
+
+def train_ppo(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    steps: int,
+    seed: int,
+    eval_episodes: int,
+    folder: Path,
+) -> dict[str, float]:
+    """Train PPO for ``steps`` steps, evaluate it deterministically, write ``result.json``."""
+    sb3 = require_baselines()
+    started = time.perf_counter()
+    env = make_env(env_id, env_kwargs)
+    rollout = min(2048, steps)  # PPO's default, or less for a tiny budget
+    model = sb3.PPO(
+        "MlpPolicy",
+        env,
+        seed=seed,
+        device="cpu",
+        verbose=0,
+        n_steps=rollout,
+        batch_size=min(64, rollout),
+    )
+    model.learn(total_timesteps=steps)
+    returns, norms, successes = [], [], []
+    low, high = env.action_space.low, env.action_space.high  # type: ignore[attr-defined]
+    for number in range(eval_episodes):
+        plan = plan_episode(
+            seed,
+            EVALUATE_SAVED,
+            0,
+            number,
+            steps=1,
+            action_space=env.action_space,  # type: ignore[arg-type]
+            noise_fn=lambda rng, n, k: np.zeros((n, k)),
+        )
+        observation, _ = env.reset(seed=plan.reset_seed)
+        total, episode_norms, done, reached = 0.0, [], False, False
+        while not done:
+            action = np.clip(model.predict(observation, deterministic=True)[0], low, high)
+            observation, reward, terminated, truncated, info = env.step(action)
+            total += float(reward)
+            episode_norms.append(float(np.linalg.norm(action)))
+            done = terminated or truncated
+            reached = reached or bool(info.get("is_success", False))
+        returns.append(total)
+        norms.append(float(np.mean(episode_norms)))
+        successes.append(reached)
+    result = {
+        "success_rate": float(np.mean(successes)),
+        "return_mean": float(np.mean(returns)),
+        "action_norm_mean": float(np.mean(norms)),
+        "steps": steps,
+        "wall_time_s": time.perf_counter() - started,
+    }
+    folder.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(folder / RESULT_FILE, result)
+    return result
+
+
+def read_result(folder: Path) -> dict[str, float] | None:
+    """A finished PPO run's result, or None."""
+    path = folder / RESULT_FILE
+    if not path.is_file():
+        return None
+    result: dict[str, float] = json.loads(path.read_text())
+    return result

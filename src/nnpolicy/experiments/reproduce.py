@@ -1,0 +1,90 @@
+"""``nnpolicy reproduce``: the paper's experiments, run in parallel, then the report."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.backends import request_record, run_requests, write_plan
+from nnpolicy.experiments.suite import EXPERIMENTS, FULL, QUICK, RunRequest, Scale, paper_suite
+
+PLAN_FILE = "plan.json"
+TRAINING_FIELDS = ("env_id", "policy", "iterations", "ppo_steps", "env_kwargs", "config")
+
+
+def check_compatible(folder: Path, requests: list[RunRequest], force: bool) -> None:
+    """Refuse to mix a new sweep into a folder whose runs were made with other settings."""
+    path = folder / PLAN_FILE
+    if not path.is_file():
+        return
+    try:
+        old = {r["name"]: r for r in json.loads(path.read_text())}
+    except (json.JSONDecodeError, KeyError, TypeError):
+        raise NNPolicyError(f"{path} is damaged; remove it or use another --out") from None
+    clashes = [
+        request.name
+        for request in requests
+        if request.name in old
+        and any(
+            old[request.name].get(key) != request_record(request)[key] for key in TRAINING_FIELDS
+        )
+    ]
+    if clashes and not force:
+        raise NNPolicyError(
+            f"{folder} holds a sweep made with other settings ({len(clashes)} runs differ, e.g. "
+            f"{clashes[0]}); use another --out, or --force to discard those runs"
+        )
+    for name in clashes:
+        shutil.rmtree(folder / "runs" / name, ignore_errors=True)
+
+
+def reproduce(
+    out: Path,
+    *,
+    quick: bool = False,
+    seeds: int | None = None,
+    only: tuple[str, ...] = EXPERIMENTS,
+    workers: int = 2,
+    backend: str = "local",
+    ray_address: str | None = None,
+    command: str = "nnpolicy reproduce",
+    scale: Scale | None = None,
+    force: bool = False,
+    frames: bool = True,
+    on_plan: Callable[[list[RunRequest]], None] | None = None,
+    on_start: Callable[[RunRequest], None] | None = None,
+    on_done: Callable[[RunRequest], None] | None = None,
+) -> Path:
+    """Run every run the chosen experiments need (skipping finished ones) and write the report."""
+    chosen = scale or (QUICK if quick else FULL)
+    if seeds is not None:
+        if seeds < 1:
+            raise NNPolicyError(f"--seeds must be >= 1, got {seeds}")
+        chosen = dataclasses.replace(chosen, seeds=seeds)
+    requests = paper_suite(chosen, only)
+    if any(r.policy == "ppo" for r in requests):
+        from nnpolicy.experiments.parametric import require_baselines
+
+        require_baselines()
+    out.mkdir(parents=True, exist_ok=True)
+    check_compatible(out, requests, force)
+    write_plan(requests, out / PLAN_FILE)
+    if on_plan is not None:
+        on_plan(requests)
+    run_requests(
+        requests,
+        out / "runs",
+        workers=workers,
+        backend=backend,
+        ray_address=ray_address,
+        on_start=on_start,
+        on_done=on_done,
+    )
+    from nnpolicy.analysis.report import Report
+
+    name = "custom" if scale is not None else ("quick" if quick else "full")
+    return Report(out, requests).write(command, name, chosen.seeds, frames=frames)

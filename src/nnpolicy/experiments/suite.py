@@ -1,0 +1,221 @@
+"""The paper's experiments as data: which runs, with which settings, at which scale.
+
+Each ``RunRequest`` becomes one folder under the sweep's ``runs/``; the report reads them back.
+Fig. 2 and Table 1 share the Sparse Reacher runs (Table 1 evaluates their final policies with
+sticky actions), and Fig. 3 reads the action norms of the Fig. 2 runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.policies import NNConfig
+
+EXPERIMENTS = ("fig2", "fig3", "fig4", "table1")
+STICKY_LEVELS = (0.0, 0.05, 0.25, 0.5)
+FIG2_TASKS = (
+    "SparseReacher",
+    "SparseHalfCheetah",
+    "SparseCartpoleSwingup",
+    "SparseDoublePendulum",
+    "SparseMountainCar",
+)
+
+
+@dataclass(frozen=True)
+class Scale:
+    """How big the sweep is: seeds, iterations, episodes, parametric steps, thresholds."""
+
+    seeds: int
+    iterations: dict[str, int]
+    """Fig. 2 iterations per task."""
+    train_episodes: int = 100
+    eval_episodes: int = 100
+    capped_buffer: int = 200_000
+    """The cap of Half-Cheetah's capped NN-2 variant, in tuples."""
+    ppo_steps: dict[str, int] = field(default_factory=dict)
+    """Fig. 3: PPO's training steps per task."""
+    taus: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    """Fig. 4: the thresholds swept per dense task."""
+    fig4_iterations: dict[str, int] = field(default_factory=dict)
+    sticky_episodes: int = 100
+
+
+FULL = Scale(
+    seeds=5,
+    iterations={
+        "SparseReacher": 30,
+        "SparseHalfCheetah": 15,
+        "SparseCartpoleSwingup": 20,
+        "SparseDoublePendulum": 15,
+        "SparseMountainCar": 15,
+    },
+    ppo_steps={"Reacher": 50_000, "HalfCheetah": 100_000},
+    taus={
+        "DenseReacher": (-40.0, -30.0, -20.0, -15.0, -10.0, -7.0),
+        "DenseHalfCheetah": (-300.0, -200.0, -100.0, 0.0, 100.0, 200.0),
+    },
+    fig4_iterations={"DenseReacher": 20, "DenseHalfCheetah": 10},
+)
+
+QUICK = Scale(
+    seeds=2,
+    iterations={
+        "SparseReacher": 6,
+        "SparseHalfCheetah": 3,
+        "SparseCartpoleSwingup": 3,
+        "SparseDoublePendulum": 3,
+        "SparseMountainCar": 3,
+    },
+    train_episodes=30,
+    eval_episodes=30,
+    capped_buffer=20_000,
+    ppo_steps={"Reacher": 4096, "HalfCheetah": 4096},
+    taus={"DenseReacher": (-40.0, -25.0, -15.0), "DenseHalfCheetah": (-300.0, -200.0, -100.0)},
+    fig4_iterations={"DenseReacher": 4, "DenseHalfCheetah": 2},
+    sticky_episodes=50,
+)
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """One run of a sweep: an NN policy trained with ``nnpolicy train``, or a PPO baseline."""
+
+    name: str
+    """Folder under ``runs/``, unique in the sweep (e.g. ``fig2/SparseReacher/nn1/seed0``)."""
+    experiment: str
+    task: str
+    variant: str
+    seed: int
+    env_id: str
+    policy: str
+    """``nn1``, ``nn2`` or ``ppo``."""
+    config: NNConfig
+    iterations: int = 0
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    sticky: tuple[float, ...] = ()
+    """Evaluate the final policy with these sticky-action probabilities (Table 1)."""
+    sticky_episodes: int = 100
+    ppo_steps: int = 0
+
+    @property
+    def cost(self) -> float:
+        """Rough environment steps the run takes, to weigh the progress estimate."""
+        if self.policy == "ppo":
+            return 3.0 * self.ppo_steps  # learning costs more than collecting
+        horizon = HORIZONS.get(self.task, 500)
+        episodes = self.config.train_episodes + self.config.eval_episodes
+        return float(self.iterations * episodes * horizon)
+
+
+HORIZONS = {
+    "SparseReacher": 50,
+    "DenseReacher": 50,
+    "SparseHalfCheetah": 1000,
+    "DenseHalfCheetah": 1000,
+    "SparseCartpoleSwingup": 500,
+    "SparseDoublePendulum": 500,
+    "SparseMountainCar": 500,
+    "PointMass": 30,
+}
+
+
+def _nn(scale: Scale, seed: int, **overrides: Any) -> NNConfig:
+    return NNConfig(
+        train_episodes=scale.train_episodes,
+        eval_episodes=scale.eval_episodes,
+        seed=seed,
+        **overrides,
+    )
+
+
+def paper_suite(scale: Scale, only: tuple[str, ...] = EXPERIMENTS) -> list[RunRequest]:
+    """Every run the chosen experiments need, without duplicates, longest first."""
+    unknown = sorted(set(only) - set(EXPERIMENTS))
+    if unknown:
+        raise NNPolicyError(
+            f"unknown experiments {', '.join(unknown)}; choose from {', '.join(EXPERIMENTS)}"
+        )
+    requests: dict[str, RunRequest] = {}
+
+    def add(request: RunRequest) -> None:
+        previous = requests.get(request.name)
+        if previous is not None and previous.sticky and not request.sticky:
+            return
+        requests[request.name] = request
+
+    seeds = range(scale.seeds)
+    fig2_tasks: tuple[str, ...] = FIG2_TASKS if ("fig2" in only or "fig3" in only) else ()
+    if "table1" in only and not fig2_tasks:
+        fig2_tasks = ("SparseReacher",)
+    for task in fig2_tasks:
+        variants: list[tuple[str, str, dict[str, Any]]] = [("nn1", "nn1", {}), ("nn2", "nn2", {})]
+        if task == "SparseCartpoleSwingup":
+            variants.append(("nn2-repeat4", "nn2", {"action_repeat": 4}))
+        if task == "SparseHalfCheetah":
+            variants.append(("nn2-capped", "nn2", {"buffer_size": scale.capped_buffer}))
+        for variant, policy, overrides in variants:
+            for seed in seeds:
+                sticky = STICKY_LEVELS if ("table1" in only and task == "SparseReacher") else ()
+                add(
+                    RunRequest(
+                        name=f"fig2/{task}/{variant}/seed{seed}",
+                        experiment="fig2",
+                        task=task,
+                        variant=variant,
+                        seed=seed,
+                        env_id=f"nnpolicy/{task}-v0",
+                        policy=policy,
+                        config=_nn(scale, seed, **overrides),
+                        iterations=scale.iterations[task],
+                        sticky=sticky,
+                        sticky_episodes=scale.sticky_episodes,
+                    )
+                )
+    if "fig3" in only:
+        for task, steps in scale.ppo_steps.items():
+            settings = [
+                ("ppo-penalty", f"nnpolicy/Dense{task}-v0", {}),
+                ("ppo-no-penalty", f"nnpolicy/Dense{task}-v0", NO_PENALTY[task]),
+                ("ppo-sparse", f"nnpolicy/Sparse{task}-v0", {}),
+            ]
+            for variant, env_id, kwargs in settings:
+                for seed in seeds:
+                    add(
+                        RunRequest(
+                            name=f"fig3/{task}/{variant}/seed{seed}",
+                            experiment="fig3",
+                            task=task,
+                            variant=variant,
+                            seed=seed,
+                            env_id=env_id,
+                            policy="ppo",
+                            config=_nn(scale, seed),
+                            env_kwargs=kwargs,
+                            ppo_steps=steps,
+                        )
+                    )
+    if "fig4" in only:
+        for task, taus in scale.taus.items():
+            for tau in taus:
+                for seed in seeds:
+                    add(
+                        RunRequest(
+                            name=f"fig4/{task}/tau{tau:g}/seed{seed}",
+                            experiment="fig4",
+                            task=task,
+                            variant=f"tau={tau:g}",
+                            seed=seed,
+                            env_id=f"nnpolicy/{task}-v0",
+                            policy="nn1",
+                            config=_nn(scale, seed, threshold=tau),
+                            iterations=scale.fig4_iterations[task],
+                        )
+                    )
+    # Longest first: a pool then finishes the sweep soonest.
+    return sorted(requests.values(), key=lambda r: -r.cost)
+
+
+NO_PENALTY = {"Reacher": {"reward_control_weight": 0.0}, "HalfCheetah": {"ctrl_cost_weight": 0.0}}
