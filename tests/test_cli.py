@@ -118,3 +118,67 @@ def test_a_corrupt_checkpoint_is_reported_not_used(tmp_path, capsys):
     (run / "checkpoint" / "buffer.npz").write_bytes(b"garbage")
     assert main(["evaluate", str(run)]) == 2
     assert "checksum" in capsys.readouterr().out
+
+
+def test_video_writes_gif_and_mp4(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", *TINY, "--iterations", "1", "--out", str(run)]) == 0
+    assert main(["video", str(run), "--out", str(tmp_path / "a.gif"), "--size", "64"]) == 0
+    assert (tmp_path / "a.gif").read_bytes()[:3] == b"GIF"
+    assert main(["video", str(run), "--out", str(tmp_path / "a.mp4"), "--episodes", "2"]) == 0
+    assert (tmp_path / "a.mp4").stat().st_size > 1000
+    assert main(["video", str(run), "--out", str(tmp_path / "a.avi")]) == 2
+    assert ".mp4 or .gif" in capsys.readouterr().out
+
+
+def test_reproduce_with_a_custom_scale_end_to_end(tmp_path, capsys):
+    scale = {
+        "seeds": 1,
+        "iterations": {
+            t: 1
+            for t in (
+                "SparseReacher",
+                "SparseHalfCheetah",
+                "SparseCartpoleSwingup",
+                "SparseDoublePendulum",
+                "SparseMountainCar",
+            )
+        },
+        "train_episodes": 3,
+        "eval_episodes": 3,
+        "sticky_episodes": 3,
+    }
+    (tmp_path / "scale.json").write_text(json.dumps(scale))
+    out = tmp_path / "sweep"
+    assert (
+        main(
+            [
+                "reproduce",
+                "--scale",
+                str(tmp_path / "scale.json"),
+                "--only",
+                "table1",
+                "--out",
+                str(out),
+                "--workers",
+                "1",
+            ]
+        )
+        == 0
+    )
+    assert "Table 1" in (out / "report.md").read_text()
+    assert "report:" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--only", "fig9"], "unknown experiments fig9"),
+        (["--workers", "0", "--only", "table1"], "--workers must be >= 1"),
+        (["--seeds", "0"], "--seeds must be >= 1"),
+        (["--scale", "missing.json"], "cannot read the scale file"),
+    ],
+)
+def test_reproduce_bad_input(args, message, tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path / "x"), *args]) == 2
+    assert message in capsys.readouterr().out

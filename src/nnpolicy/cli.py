@@ -189,9 +189,11 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
     import time
 
     from nnpolicy.experiments.reproduce import reproduce
+    from nnpolicy.experiments.suite import scale_from_json
 
     only = tuple(part.strip() for part in args.only.split(",") if part.strip())
-    state = {"total": 0.0, "done": 0, "running": 0, "runs": 0}
+    state = {"done": 0, "running": 0, "runs": 0}
+    running: set[str] = set()
     started = time.perf_counter()
     with Progress(
         TextColumn("[bold]{task.description}"),
@@ -214,19 +216,23 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
             show()
 
         def on_start(request) -> None:  # type: ignore[no-untyped-def]
+            running.add(request.name)
             state["running"] += 1
             show()
 
         def on_done(request) -> None:  # type: ignore[no-untyped-def]
-            if state["running"] and (Path(args.out) / "runs" / request.name).exists():
-                state["running"] = max(0, state["running"] - 1)
+            if request.name in running:
+                running.discard(request.name)
+                state["running"] -= 1
             state["done"] += 1
             progress.advance(bar, request.cost)
             show()
 
         command = "nnpolicy " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+        scale = scale_from_json(Path(args.scale)) if args.scale else None
         report = reproduce(
             Path(args.out),
+            scale=scale,
             quick=args.quick,
             seeds=args.seeds,
             only=only,
@@ -341,6 +347,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     reproduce.add_argument(
         "--only", default="fig2,fig3,fig4,table1", help="comma-separated experiments"
+    )
+    reproduce.add_argument(
+        "--scale", default=None, help="JSON file with a custom sweep size (fields of Scale)"
     )
     reproduce.add_argument("--workers", type=int, default=2, help="runs at a time")
     reproduce.add_argument("--backend", choices=("local", "ray"), default="local")

@@ -20,12 +20,19 @@ def episode_frames(
     policy: NNPolicy, number: int = 0, size: int = 240
 ) -> tuple[list[np.ndarray], bool]:
     """RGB frames of evaluation episode ``number`` (as ``evaluate`` runs it), and its success."""
-    env = make_env(
-        policy.env_id,
-        {**policy.env_kwargs, "render_mode": "rgb_array", "width": size, "height": size},
-        action_repeat=policy.config.action_repeat,
-        max_episode_steps=policy.config.max_episode_steps,
-    )
+
+    def make(extra: dict[str, int]):  # type: ignore[no-untyped-def]
+        return make_env(
+            policy.env_id,
+            {**policy.env_kwargs, "render_mode": "rgb_array", **extra},
+            action_repeat=policy.config.action_repeat,
+            max_episode_steps=policy.config.max_episode_steps,
+        )
+
+    try:
+        env = make({"width": size, "height": size})
+    except NNPolicyError:  # an environment that renders at a size of its own
+        env = make({})
     plan = plan_episode(
         policy.config.seed,
         EVALUATE_SAVED,

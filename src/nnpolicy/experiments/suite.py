@@ -7,7 +7,10 @@ sticky actions), and Fig. 3 reads the action norms of the Fig. 2 runs.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from nnpolicy.errors import NNPolicyError
@@ -41,6 +44,28 @@ class Scale:
     """Fig. 4: the thresholds swept per dense task."""
     fig4_iterations: dict[str, int] = field(default_factory=dict)
     sticky_episodes: int = 100
+
+
+def scale_from_json(path: Path) -> Scale:
+    """A custom sweep size from a JSON object with ``Scale``'s fields (missing ones: QUICK's)."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise NNPolicyError(f"cannot read the scale file {path}: {error}") from None
+    known = {f.name for f in dataclasses.fields(Scale)}
+    if not isinstance(data, dict) or set(data) - known:
+        extra = sorted(set(data) - known) if isinstance(data, dict) else []
+        raise NNPolicyError(
+            f"{path} must be a JSON object with the fields {', '.join(sorted(known))}"
+            + (f"; unknown: {', '.join(extra)}" if extra else "")
+        )
+    if "taus" in data:
+        data["taus"] = {task: tuple(values) for task, values in data["taus"].items()}
+    merged = {**{f.name: getattr(QUICK, f.name) for f in dataclasses.fields(Scale)}, **data}
+    missing = sorted(set(FIG2_TASKS) - set(merged["iterations"]))
+    if missing:
+        raise NNPolicyError(f"{path}: iterations lacks {', '.join(missing)}")
+    return Scale(**merged)
 
 
 FULL = Scale(

@@ -1,0 +1,136 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.backends import is_done
+from nnpolicy.experiments.reproduce import reproduce
+from nnpolicy.experiments.run_folder import read_metrics
+from nnpolicy.experiments.suite import FULL, QUICK, paper_suite
+
+sys.path.insert(0, str(Path(__file__).parent))
+from tiny import SCRIPT, TINY  # noqa: E402
+
+
+def metrics_without_time(folder):
+    rows = read_metrics(folder)
+    for row in rows:
+        row.pop("wall_time_s")
+    return rows
+
+
+def test_the_suites_hold_every_experiment_at_five_seeds():
+    names = [r.name for r in paper_suite(FULL)]
+    assert len(names) == len(set(names))
+    variants = {(r.task, r.variant) for r in paper_suite(FULL) if r.experiment == "fig2"}
+    assert ("SparseCartpoleSwingup", "nn2-repeat4") in variants
+    assert ("SparseHalfCheetah", "nn2-capped") in variants
+    assert {r.seed for r in paper_suite(FULL)} == set(range(5))
+    assert {r.experiment for r in paper_suite(QUICK)} == {"fig2", "fig3", "fig4"}
+    assert any(r.sticky for r in paper_suite(QUICK))  # Table 1 rides on the Reacher runs
+    with pytest.raises(NNPolicyError, match="unknown experiments"):
+        paper_suite(QUICK, only=("fig9",))
+
+
+def test_the_tiny_suite_produces_every_figure_and_table(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    report = reproduce(tmp_path, scale=TINY, workers=2)
+    text = report.read_text()
+    for heading in ("## Fig. 2", "## Fig. 3", "## Fig. 4", "## Table 1", "at work"):
+        assert heading in text
+    for figure in (
+        "fig2_success.png",
+        "fig3_action_norms.png",
+        "fig4_threshold.png",
+        "frames_SparseReacher.png",
+    ):
+        assert (tmp_path / "figures" / figure).read_bytes()[:4] == b"\x89PNG"
+    records = json.loads((tmp_path / "summary.json").read_text())
+    assert {r["experiment"] for r in records} == {"fig2", "fig3", "fig4", "table1"}
+    # the numbers come from the runs' metrics files
+    record = next(
+        r
+        for r in records
+        if r["experiment"] == "fig2"
+        and r["task"] == "SparseDoublePendulum"
+        and r["variant"] == "nn2"
+        and r["metric"] == "final_eval_success_rate"
+    )
+    finals = [
+        np.mean(
+            [
+                row["eval_success_rate"]
+                for row in read_metrics(
+                    tmp_path / "runs" / f"fig2/SparseDoublePendulum/nn2/seed{seed}"
+                )[-3:]
+            ]
+        )
+        for seed in (0, 1)
+    ]
+    assert record["mean"] == pytest.approx(np.mean(finals))
+    assert record["paper_value"] == 0.9 and record["seeds"] == 2
+    table1 = [r for r in records if r["experiment"] == "table1"]
+    assert {r["setting"] for r in table1} == {
+        "sticky=0",
+        "sticky=0.05",
+        "sticky=0.25",
+        "sticky=0.5",
+    }
+
+
+def test_ray_and_local_backends_give_identical_metrics(tmp_path):
+    pytest.importorskip("ray")
+    local, remote = tmp_path / "local", tmp_path / "ray"
+    reproduce(local, scale=TINY, only=("table1",), workers=2, frames=False)
+    reproduce(remote, scale=TINY, only=("table1",), workers=2, backend="ray", frames=False)
+    requests = paper_suite(TINY, only=("table1",))
+    assert len(requests) == 4
+    for request in requests:
+        assert metrics_without_time(local / "runs" / request.name) == metrics_without_time(
+            remote / "runs" / request.name
+        )
+        assert (local / "runs" / request.name / "sticky.json").read_text() == (
+            remote / "runs" / request.name / "sticky.json"
+        ).read_text()
+
+
+def test_a_killed_sweep_finishes_only_the_missing_runs(tmp_path):
+    out = tmp_path / "sweep"
+    script = SCRIPT.format(here=str(Path(__file__).parent))
+    requests = paper_suite(TINY, only=("table1",))
+    process = subprocess.Popen([sys.executable, "-c", script, str(out)], start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        done = [r for r in requests if is_done(r, out / "runs" / r.name)]
+        if done:
+            break
+        time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    done = [r for r in requests if is_done(r, out / "runs" / r.name)]
+    assert 1 <= len(done) < len(requests)
+    stamps = {r.name: (out / "runs" / r.name / "metrics.jsonl").stat().st_mtime_ns for r in done}
+    reproduce(out, scale=TINY, only=("table1",), workers=1, frames=False)
+    assert all(is_done(r, out / "runs" / r.name) for r in requests)
+    for name, stamp in stamps.items():
+        assert (out / "runs" / name / "metrics.jsonl").stat().st_mtime_ns == stamp
+    whole = tmp_path / "whole"
+    reproduce(whole, scale=TINY, only=("table1",), workers=1, frames=False)
+    for request in requests:
+        assert metrics_without_time(out / "runs" / request.name) == metrics_without_time(
+            whole / "runs" / request.name
+        )
+
+
+def test_a_folder_of_another_sweep_is_refused(tmp_path):
+    reproduce(tmp_path, scale=TINY, only=("table1",), workers=1, frames=False)
+    other = TINY.__class__(**{**TINY.__dict__, "train_episodes": 5})
+    with pytest.raises(NNPolicyError, match="other settings"):
+        reproduce(tmp_path, scale=other, only=("table1",), workers=1, frames=False)

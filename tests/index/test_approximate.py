@@ -1,0 +1,43 @@
+import numpy as np
+
+from nnpolicy.index import AutoIndex, IVFIndex, make_index, measured_recall
+
+
+def manifold_keys(count, dim=20, seed=0):
+    rng = np.random.default_rng(seed)
+    basis = rng.standard_normal((3, dim))
+    return np.tanh(rng.standard_normal((count, 3))) @ basis + 0.01 * rng.standard_normal(
+        (count, dim)
+    )
+
+
+def test_ivf_finds_the_exact_neighbour_on_data_near_a_low_dimensional_set():
+    keys = manifold_keys(20_000)
+    index = IVFIndex.from_keys(keys)
+    assert len(index) == 20_000
+    assert measured_recall(index, keys) >= 0.95
+    _, rows = index.search(keys[[3, 999, 19_999]])
+    assert rows.tolist() == [3, 999, 19_999]
+
+
+def test_auto_index_switches_by_size_and_keeps_row_numbers():
+    keys = manifold_keys(12_000, seed=1)
+    index = AutoIndex(20, switch_at=5_000, growth=2.0)
+    index.add(keys[:4_000])
+    assert index.describe()["backend"] == "exact"
+    index.add(keys[4_000:6_000])
+    described = index.describe()
+    assert described["backend"] == "ivf" and described["recall"] >= 0.95
+    index.add(keys[6_000:])  # grows past 2x the training size: retrained
+    assert index.describe()["trained_on"] == 12_000
+    _, rows = index.search(keys[[0, 5_000, 11_999]])
+    assert rows.tolist() == [0, 5_000, 11_999]
+    index.reset()
+    assert len(index) == 0 and index.describe()["backend"] == "exact"
+
+
+def test_make_index_kinds():
+    for kind in ("auto", "exact", "ivf", "bruteforce"):
+        index = make_index(kind, 4)
+        index.add(np.eye(4))
+        assert index.search(np.eye(4))[1].tolist() == [0, 1, 2, 3]
