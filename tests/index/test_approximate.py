@@ -27,7 +27,7 @@ def test_auto_index_switches_by_size_and_keeps_row_numbers():
     assert index.describe()["backend"] == "exact"
     index.add(keys[4_000:6_000])
     described = index.describe()
-    assert described["backend"] == "ivf" and described["recall"] >= 0.95
+    assert described["backend"] == "ivf-sqfp16" and described["recall"] >= 0.95
     index.add(keys[6_000:])  # grows past 2x the training size: retrained
     assert index.describe()["trained_on"] == 12_000
     _, rows = index.search(keys[[0, 5_000, 11_999]])

@@ -82,7 +82,7 @@ FULL = Scale(
         "DenseReacher": (-40.0, -30.0, -20.0, -15.0, -10.0, -7.0),
         "DenseHalfCheetah": (-300.0, -200.0, -100.0, 0.0, 100.0, 200.0),
     },
-    fig4_iterations={"DenseReacher": 20, "DenseHalfCheetah": 10},
+    fig4_iterations={"DenseReacher": 20, "DenseHalfCheetah": 8},
 )
 
 QUICK = Scale(

@@ -20,16 +20,21 @@ RECALL_QUERIES = 256
 
 
 class IVFIndex:
-    """``faiss.IndexIVFFlat``: keys in k-means cells, ``nprobe`` cells searched per query.
+    """An inverted file: keys in k-means cells, ``nprobe`` cells searched per query.
 
-    It needs training on a sample of keys before the first ``add``; ``from_keys`` does both.
+    Keys are stored as 16-bit floats (faiss's ``IVF{nlist},SQfp16``): a search scans the probed
+    cells from memory, so half the bytes is half the time, and half the memory; the rounding
+    (about 1e-3 relative) only reorders near ties. It needs training on a sample of keys before
+    the first ``add``; ``from_keys`` does both.
     """
 
     def __init__(self, dim: int, nlist: int, nprobe: int = 8):
         self.dim = dim
         self.nlist = nlist
-        self._quantizer = faiss.IndexFlatL2(dim)
-        self._index = faiss.IndexIVFFlat(self._quantizer, dim, nlist)
+        self._quantizer = faiss.IndexFlatL2(dim)  # kept here: the index does not own it
+        self._index = faiss.IndexIVFScalarQuantizer(
+            self._quantizer, dim, nlist, faiss.ScalarQuantizer.QT_fp16
+        )
         self._index.nprobe = min(nprobe, nlist)
         self._index.make_direct_map()  # so that the keys can be read back for retraining
 
@@ -71,7 +76,7 @@ class IVFIndex:
 
     def describe(self) -> dict[str, Any]:
         """Backend and settings, for a run's metadata."""
-        return {"backend": "ivf", "nlist": self.nlist, "nprobe": int(self._index.nprobe)}
+        return {"backend": "ivf-sqfp16", "nlist": self.nlist, "nprobe": int(self._index.nprobe)}
 
 
 def measured_recall(index: Any, keys: np.ndarray, seed: int = 0) -> float:
