@@ -19,6 +19,16 @@ REACHER_SUCCESS_DISTANCE = 0.04
 HALF_CHEETAH_SUCCESS_X = 5.0
 
 
+def _with_sparse_reward(
+    step: tuple[Any, ...], success: bool | np.bool_, sparse: bool
+) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    """Gymnasium's step with the success in ``info`` and, when ``sparse``, as the reward."""
+    observation, dense_reward, terminated, truncated, info = step
+    info.update(is_success=bool(success), dense_reward=dense_reward)
+    reward = float(success) if sparse else float(dense_reward)
+    return observation, reward, terminated, truncated, info
+
+
 class SparseReacherEnv(ReacherEnv):
     """## Description
     Gymnasium's two-link Reacher with the paper's sparse reward.
@@ -58,13 +68,10 @@ class SparseReacherEnv(ReacherEnv):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:  # type: ignore[override]
         """Advance one step; see the class docstring for the reward."""
-        action = checked_action(action, self.action_space)
-        observation, dense_reward, terminated, truncated, info = super().step(action)
+        step = super().step(checked_action(action, self.action_space))
         distance = self.fingertip_distance()
-        success = distance <= REACHER_SUCCESS_DISTANCE
-        info.update(distance=distance, is_success=success, dense_reward=dense_reward)
-        reward = float(success) if self.sparse else float(dense_reward)
-        return observation, reward, terminated, truncated, info
+        step[4]["distance"] = distance
+        return _with_sparse_reward(step, distance <= REACHER_SUCCESS_DISTANCE, self.sparse)
 
     def batch_outcomes(
         self,
@@ -128,12 +135,8 @@ class SparseHalfCheetahEnv(HalfCheetahEnv):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:  # type: ignore[override]
         """Advance one step; see the class docstring for the reward."""
-        action = checked_action(action, self.action_space)
-        observation, dense_reward, terminated, truncated, info = super().step(action)
-        success = bool(self.data.qpos[0] >= HALF_CHEETAH_SUCCESS_X)
-        info.update(is_success=success, dense_reward=dense_reward)
-        reward = float(success) if self.sparse else float(dense_reward)
-        return observation, reward, terminated, truncated, info
+        step = super().step(checked_action(action, self.action_space))
+        return _with_sparse_reward(step, self.data.qpos[0] >= HALF_CHEETAH_SUCCESS_X, self.sparse)
 
     def batch_outcomes(
         self,

@@ -14,12 +14,12 @@ import faiss
 import numpy as np
 
 from nnpolicy.index.base import as_keys
-from nnpolicy.index.exact import FlatIndex
+from nnpolicy.index.exact import FaissIndex, FlatIndex
 
 RECALL_QUERIES = 256
 
 
-class IVFIndex:
+class IVFIndex(FaissIndex):
     """An inverted file: keys in k-means cells, ``nprobe`` cells searched per query.
 
     Keys are stored as 16-bit floats (faiss's ``IVF{nlist},SQfp16``): a search scans the probed
@@ -51,28 +51,6 @@ class IVFIndex:
         index._index.train(keys[np.sort(sample)])
         index.add(keys)
         return index
-
-    def __len__(self) -> int:
-        return int(self._index.ntotal)
-
-    def add(self, keys: np.ndarray) -> None:
-        """Append ``keys`` (the cells stay as trained)."""
-        self._index.add(as_keys(keys, self.dim))
-
-    def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Approximate nearest stored key of each query."""
-        if len(self) == 0:
-            raise ValueError("search in an empty index")
-        distances, rows = self._index.search(as_keys(queries, self.dim), 1)
-        return distances[:, 0], rows[:, 0].astype(np.int64)
-
-    def all_keys(self) -> np.ndarray:
-        """Every stored key, in row order."""
-        return self._index.reconstruct_n(0, len(self))
-
-    def reset(self) -> None:
-        """Remove every key (the cells stay as trained)."""
-        self._index.reset()
 
     def describe(self) -> dict[str, Any]:
         """Backend and settings, for a run's metadata."""

@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import faiss
 import numpy as np
 
 from nnpolicy.index.base import as_keys
 
 
-class FlatIndex:
-    """Exact search with ``faiss.IndexFlatL2`` (brute force in optimised BLAS)."""
+class FaissIndex:
+    """What every faiss-backed index shares: adding, searching, reading keys back."""
 
-    def __init__(self, dim: int):
-        self.dim = dim
-        self._index = faiss.IndexFlatL2(dim)
+    dim: int
+    _index: Any  # a faiss index; its Python type depends on the kind
 
     def __len__(self) -> int:
         return int(self._index.ntotal)
@@ -23,7 +24,7 @@ class FlatIndex:
         self._index.add(as_keys(keys, self.dim))
 
     def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Nearest stored key of each query."""
+        """Nearest stored key of each query (approximate for an approximate index)."""
         if len(self) == 0:
             raise ValueError("search in an empty index")
         distances, rows = self._index.search(as_keys(queries, self.dim), 1)
@@ -36,6 +37,14 @@ class FlatIndex:
     def reset(self) -> None:
         """Remove every key."""
         self._index.reset()
+
+
+class FlatIndex(FaissIndex):
+    """Exact search with ``faiss.IndexFlatL2`` (brute force in optimised BLAS)."""
+
+    def __init__(self, dim: int):
+        self.dim = dim
+        self._index = faiss.IndexFlatL2(dim)
 
     def describe(self) -> dict[str, str]:
         """Backend name, for a run's metadata."""

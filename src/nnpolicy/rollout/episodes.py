@@ -121,15 +121,7 @@ def run_batch(
         if replayed is not None:
             observations, rewards, lengths, success = replayed
             _check_finite(observations, 1)
-            return [
-                Episode(
-                    observations[i, : lengths[i]],
-                    fixed[i, : lengths[i]],
-                    rewards[i, : lengths[i]],
-                    bool(success[i]),
-                )
-                for i in range(len(plans))
-            ]
+            return _split(observations, fixed, rewards, lengths, success)
         return _closed_loop(
             simulator, first, lambda obs, step, rows: fixed[rows, step], low, high, horizon
         )
@@ -171,14 +163,20 @@ def _closed_loop(
         alive = alive[~ended]
         if len(alive) == 0:
             break
+    return _split(trace_obs, trace_act, trace_rew, lengths, success)
+
+
+def _split(
+    observations: np.ndarray,
+    actions: np.ndarray,
+    rewards: np.ndarray,
+    lengths: np.ndarray,
+    success: np.ndarray,
+) -> list[Episode]:
+    """Cut (b, horizon, ...) traces into episodes of their own lengths."""
     return [
-        Episode(
-            trace_obs[i, : lengths[i]],
-            trace_act[i, : lengths[i]],
-            trace_rew[i, : lengths[i]],
-            bool(success[i]),
-        )
-        for i in range(count)
+        Episode(observations[i, :n], actions[i, :n], rewards[i, :n], bool(success[i]))
+        for i, n in enumerate(lengths)
     ]
 
 
