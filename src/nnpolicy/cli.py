@@ -301,7 +301,7 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         "--index",
         choices=INDEX_KINDS,
         default="auto",
-        help="auto: exact below 50,000 keys, IVF above",
+        help="auto: exact below 10,000 keys, IVF above",
     )
     train.add_argument("--env-kwargs", default=None, help="JSON object passed to gymnasium.make")
     train.add_argument("--resume", action="store_true", help="continue the run in --out")

@@ -18,7 +18,7 @@ INDEX_KINDS = ("auto", "exact", "ivf", "bruteforce")
 def make_index(kind: str, dim: int) -> NeighbourIndex:
     """A new, empty index of the named kind.
 
-    ``auto`` searches exactly below 50,000 keys and with an inverted file above; ``ivf`` is the
+    ``auto`` searches exactly below 10,000 keys and with an inverted file above; ``ivf`` is the
     inverted file from the first key on (trained on the first keys added, retrained as it grows).
     """
     if kind == "auto":
