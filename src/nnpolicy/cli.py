@@ -248,6 +248,19 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
     console.print(f"report: {report} ({time.perf_counter() - started:.0f} s)")
 
 
+def cmd_report(args: argparse.Namespace) -> None:
+    """Rebuild a sweep's report from its files, or export its plain results."""
+    from nnpolicy.analysis.report import rebuild
+    from nnpolicy.experiments.reproduce import export
+
+    sweep = Path(args.sweep)
+    if args.export:
+        path = export(sweep, Path(args.export))
+    else:
+        path = rebuild(sweep, frames=not args.no_frames)
+    console.print(f"report: {path}")
+
+
 def cmd_video(args: argparse.Namespace) -> None:
     """Write a video of a run's final policy."""
     from nnpolicy.analysis.frames import episode_frames, write_video
@@ -358,6 +371,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--force", action="store_true", help="discard runs in --out made with other settings"
     )
     reproduce.set_defaults(func=cmd_reproduce)
+    report = sub.add_parser("report", help="rebuild a sweep's report from its files")
+    report.add_argument("sweep", help="folder written by nnpolicy reproduce")
+    report.add_argument(
+        "--export",
+        default=None,
+        help="copy the plain results (no checkpoints) here and report there",
+    )
+    report.add_argument(
+        "--no-frames",
+        action="store_true",
+        help="keep the frame strips as drawn (no checkpoint is loaded)",
+    )
+    report.set_defaults(func=cmd_report)
     video = sub.add_parser("video", help="write a video of a run's final policy")
     video.add_argument("run", help="run folder")
     video.add_argument("--out", required=True, help=".mp4 or .gif file")

@@ -487,6 +487,17 @@ class Report:
         self.table1()
         if frames:
             self.frames()
+        else:  # strips drawn before (an exported sweep keeps them, not the checkpoints)
+            strips = sorted(
+                self.figures.glob("frames_*.png"),
+                key=lambda p: _task_order(p.stem.removeprefix("frames_")),
+            )
+            if strips:
+                self.sections.append(
+                    "## The final policies at work\n\n"
+                    + "\n\n".join(f"![{p.stem}](figures/{p.name})" for p in strips)
+                    + "\n"
+                )
         (self.root / "summary.json").write_text(
             json.dumps([r.as_dict() for r in self.records], indent=1) + "\n"
         )
@@ -526,3 +537,16 @@ ORDER = ("Reacher", "HalfCheetah", "CartpoleSwingup", "DoublePendulum", "Mountai
 def _task_order(task: str) -> int:
     name = task.removeprefix("Sparse").removeprefix("Dense")
     return ORDER.index(name) if name in ORDER else len(ORDER)
+
+
+def rebuild(root: Path, frames: bool = True) -> Path:
+    """Write the report of the sweep in ``root`` again from its files, running nothing."""
+    from nnpolicy.experiments.backends import read_plan
+
+    requests = read_plan(root / "plan.json")
+    meta_path = root / "sweep.json"
+    meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
+    seeds = 1 + max((r.seed for r in requests), default=0)
+    return Report(root, requests).write(
+        meta.get("command", "nnpolicy reproduce"), meta.get("scale", "unknown"), seeds, frames
+    )

@@ -180,6 +180,42 @@ def request_record(request: RunRequest) -> dict[str, Any]:
     }
 
 
+def request_from_record(record: dict[str, Any]) -> RunRequest:
+    """Rebuild a request from ``request_record`` output (``plan.json``)."""
+    from nnpolicy.policies import NNConfig
+
+    try:
+        return RunRequest(
+            name=record["name"],
+            experiment=record["experiment"],
+            task=record["task"],
+            variant=record["variant"],
+            seed=int(record["seed"]),
+            env_id=record["env_id"],
+            policy=record["policy"],
+            config=NNConfig.from_dict(record["config"]),
+            iterations=int(record["iterations"]),
+            env_kwargs=dict(record["env_kwargs"]),
+            sticky=tuple(record["sticky"]),
+            ppo_steps=int(record["ppo_steps"]),
+        )
+    except (KeyError, TypeError, ValueError) as error:
+        raise NNPolicyError(f"a plan entry lacks or mangles {error}") from None
+
+
+def read_plan(path: Path) -> list[RunRequest]:
+    """The requests of a sweep, from its ``plan.json``."""
+    if not path.is_file():
+        raise NNPolicyError(f"{path.parent} is not a sweep folder: it has no {path.name}")
+    try:
+        records = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise NNPolicyError(f"{path} is not valid JSON ({error})") from None
+    if not isinstance(records, list):
+        raise NNPolicyError(f"{path} must hold a list of runs")
+    return [request_from_record(record) for record in records]
+
+
 def write_plan(requests: Sequence[RunRequest], path: Path) -> None:
     """Record what the sweep runs, for the report and for people."""
     path.write_text(json.dumps([request_record(r) for r in requests], indent=1) + "\n")

@@ -87,4 +87,44 @@ def reproduce(
     from nnpolicy.analysis.report import Report
 
     name = "custom" if scale is not None else ("quick" if quick else "full")
+    (out / "sweep.json").write_text(json.dumps({"command": command, "scale": name}) + "\n")
     return Report(out, requests).write(command, name, chosen.seeds, frames=frames)
+
+
+LIGHT_FILES = (
+    "config.json",
+    "metrics.csv",
+    "metrics.jsonl",
+    "sticky.json",
+    "result.json",
+    "evaluations.jsonl",
+)
+
+
+def export(sweep: Path, target: Path) -> Path:
+    """Copy a sweep's plain results (not its checkpoints) to ``target`` and rebuild the report.
+
+    What is copied is all the report is computed from, so the copy can be committed and its
+    report rebuilt anywhere with ``nnpolicy report TARGET``; the frame strips, which need the
+    checkpoints, are copied as pictures.
+    """
+    from nnpolicy.analysis.report import rebuild
+    from nnpolicy.experiments.backends import read_plan
+
+    requests = read_plan(sweep / PLAN_FILE)
+    if target.resolve() == sweep.resolve():
+        raise NNPolicyError("--export must name another folder than the sweep")
+    target.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(sweep / PLAN_FILE, target / PLAN_FILE)
+    if (sweep / "sweep.json").is_file():
+        shutil.copy2(sweep / "sweep.json", target / "sweep.json")
+    for request in requests:
+        source = sweep / "runs" / request.name
+        for name in LIGHT_FILES:
+            if (source / name).is_file():
+                (target / "runs" / request.name).mkdir(parents=True, exist_ok=True)
+                shutil.copy2(source / name, target / "runs" / request.name / name)
+    (target / "figures").mkdir(exist_ok=True)
+    for strip in (sweep / "figures").glob("frames_*.png"):
+        shutil.copy2(strip, target / "figures" / strip.name)
+    return rebuild(target, frames=False)
