@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from nnpolicy.cli import main
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.backends import is_done
 from nnpolicy.experiments.reproduce import reproduce
@@ -83,6 +84,12 @@ def test_the_tiny_suite_produces_every_figure_and_table(tmp_path):
         "sticky=0.25",
         "sticky=0.5",
     }
+    # the exported plain results (no checkpoints) rebuild the same numbers
+    exported = tmp_path.parent / "exported"
+    assert main(["report", str(tmp_path), "--export", str(exported)]) == 0
+    assert not list(exported.rglob("*.npz"))
+    assert json.loads((exported / "summary.json").read_text()) == records
+    assert (exported / "figures" / "frames_SparseReacher.png").is_file()
 
 
 def test_ray_and_local_backends_give_identical_metrics(tmp_path):

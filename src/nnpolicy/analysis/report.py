@@ -495,7 +495,9 @@ class Report:
             if strips:
                 self.sections.append(
                     "## The final policies at work\n\n"
-                    + "\n\n".join(f"![{p.stem}](figures/{p.name})" for p in strips)
+                    + "\n\n".join(
+                        f"![{p.stem.removeprefix('frames_')}](figures/{p.name})" for p in strips
+                    )
                     + "\n"
                 )
         (self.root / "summary.json").write_text(
