@@ -56,6 +56,7 @@ def _config_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         index=args.index,
         action_repeat=args.action_repeat,
         max_episode_steps=args.max_episode_steps,
+        simulator=args.simulator,
     )
 
 
@@ -315,6 +316,12 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         choices=INDEX_KINDS,
         default="auto",
         help="auto: exact below 10,000 keys, IVF above",
+    )
+    train.add_argument(
+        "--simulator",
+        choices=("auto", "gymnasium"),
+        default="auto",
+        help="auto: MuJoCo's own batch on the MuJoCo tasks (same episodes, faster)",
     )
     train.add_argument("--env-kwargs", default=None, help="JSON object passed to gymnasium.make")
     train.add_argument("--resume", action="store_true", help="continue the run in --out")
