@@ -107,9 +107,20 @@ class Report:
     def _group(self, experiment: str) -> dict[tuple[str, str], list[RunRequest]]:
         groups: dict[tuple[str, str], list[RunRequest]] = defaultdict(list)
         for request in self.requests:
-            if request.experiment == experiment and (self.runs / request.name).is_dir():
+            # only finished runs: a report made while a sweep runs shows fewer seeds, not
+            # half-done curves
+            if request.experiment == experiment and self.finished(request):
                 groups[(request.task, request.variant)].append(request)
         return dict(groups)
+
+    def finished(self, request: RunRequest) -> bool:
+        """Whether the run's plain files show it finished (checkpoints are not needed)."""
+        folder = self.runs / request.name
+        if request.policy == "ppo":
+            return read_result(folder) is not None
+        if request.sticky and not (folder / STICKY_FILE).is_file():
+            return False
+        return folder.is_dir() and len(read_metrics(folder)) >= request.iterations
 
     def _metrics(self, request: RunRequest) -> list[dict[str, float]]:
         return read_metrics(self.runs / request.name)
@@ -456,9 +467,9 @@ class Report:
 
         best: dict[str, tuple[float, RunRequest]] = {}
         for request in self.request_experiments("fig2"):
-            metrics = self._metrics(request)
-            if request.seed != 0 or not metrics:
+            if request.seed != 0 or not self.finished(request):
                 continue
+            metrics = self._metrics(request)
             score = final_value(metrics, "eval_success_rate")
             if request.task not in best or score > best[request.task][0]:
                 best[request.task] = (score, request)
