@@ -41,3 +41,16 @@ def test_make_index_kinds():
         index = make_index(kind, 4)
         index.add(np.eye(4))
         assert index.search(np.eye(4))[1].tolist() == [0, 1, 2, 3]
+
+
+def test_removing_the_oldest_keys_renumbers_the_rest_in_every_backend():
+    keys = manifold_keys(30_000, seed=2)
+    for kind in ("exact", "ivf", "bruteforce", "auto"):
+        index = make_index(kind, 20)
+        index.add(keys[:20_000])
+        index.remove_first(5_000)
+        index.add(keys[20_000:])
+        index.remove_first(1_000)
+        assert len(index) == 24_000, kind
+        _, rows = index.search(keys[[6_000, 19_999, 29_999]])
+        assert rows.tolist() == [0, 13_999, 23_999], kind

@@ -96,6 +96,10 @@ def test_capped_buffer_evicts_whole_oldest_episodes():
     policy.learn(3)
     assert 0 < policy.buffer_units() <= 200
     assert len(policy.index) == policy.buffer.steps
+    reference = BruteForceIndex(policy.key_size)  # rows still point at the right tuples
+    reference.add(policy.keys(0))
+    queries = policy.keys(0)[::7] + 1e-4
+    assert np.array_equal(policy.index.search(queries)[1], reference.search(queries)[1])
     capped = NN1(POINT, NNConfig(train_episodes=50, eval_episodes=0, buffer_size=5, seed=1))
     capped.learn(3)
     assert capped.buffer.episodes == 5 == len(capped.index)

@@ -36,7 +36,11 @@ class IVFIndex(FaissIndex):
             self._quantizer, dim, nlist, faiss.ScalarQuantizer.QT_fp16
         )
         self._index.nprobe = min(nprobe, nlist)
-        self._index.make_direct_map()  # so that the keys can be read back for retraining
+        # Keys keep the ids they were added with; rows are ids minus those removed before,
+        # so that dropping the oldest keys needs neither retraining nor renumbering.
+        self._index.set_direct_map_type(faiss.DirectMap.Hashtable)  # type: ignore[attr-defined]
+        self._removed = 0
+        self._next_id = 0
 
     @classmethod
     def from_keys(cls, keys: np.ndarray, nprobe: int = 8, seed: int = 0) -> IVFIndex:
@@ -51,6 +55,35 @@ class IVFIndex(FaissIndex):
         index._index.train(keys[np.sort(sample)])
         index.add(keys)
         return index
+
+    def add(self, keys: np.ndarray) -> None:
+        """Append ``keys`` (the cells stay as trained)."""
+        keys = as_keys(keys, self.dim)
+        ids = np.arange(self._next_id, self._next_id + len(keys), dtype=np.int64)
+        self._index.add_with_ids(keys, ids)
+        self._next_id += len(keys)
+
+    def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Approximate nearest stored key of each query."""
+        distances, ids = super().search(queries)
+        return distances, ids - self._removed
+
+    def all_keys(self) -> np.ndarray:
+        """Every stored key, in row order (16-bit rounded)."""
+        ids = np.arange(self._removed, self._next_id, dtype=np.int64)
+        return self._index.reconstruct_batch(ids)
+
+    def remove_first(self, count: int) -> None:
+        """Remove the ``count`` oldest keys."""
+        ids = np.arange(self._removed, self._removed + count, dtype=np.int64)
+        # the hashtable direct map takes only an explicit id list (ids must outlive the call)
+        self._index.remove_ids(faiss.IDSelectorArray(len(ids), faiss.swig_ptr(ids)))
+        self._removed += count
+
+    def reset(self) -> None:
+        """Remove every key (the cells stay as trained)."""
+        self._index.reset()
+        self._removed = self._next_id = 0
 
     def describe(self) -> dict[str, Any]:
         """Backend and settings, for a run's metadata."""
@@ -129,6 +162,12 @@ class AutoIndex:
         active = self._ivf if self._ivf is not None else self._exact
         assert active is not None
         return active.search(queries)
+
+    def remove_first(self, count: int) -> None:
+        """Remove the ``count`` oldest keys, from whichever backend is active."""
+        active = self._ivf if self._ivf is not None else self._exact
+        assert active is not None
+        active.remove_first(count)
 
     def reset(self) -> None:
         """Remove every key and go back to exact search."""

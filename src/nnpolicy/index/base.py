@@ -29,6 +29,10 @@ class NeighbourIndex(Protocol):
         """Remove every key."""
         ...
 
+    def remove_first(self, count: int) -> None:
+        """Remove the ``count`` oldest keys; the others are renumbered from 0."""
+        ...
+
     def describe(self) -> dict[str, Any]:
         """The backend and what was measured of it (recall), for a run's metadata."""
         ...

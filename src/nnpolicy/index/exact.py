@@ -38,6 +38,10 @@ class FaissIndex:
         """Remove every key."""
         self._index.reset()
 
+    def remove_first(self, count: int) -> None:
+        """Remove the ``count`` oldest keys (a flat index renumbers the rest itself)."""
+        self._index.remove_ids(faiss.IDSelectorRange(0, count))
+
 
 class FlatIndex(FaissIndex):
     """Exact search with ``faiss.IndexFlatL2`` (brute force in optimised BLAS)."""
@@ -80,6 +84,10 @@ class BruteForceIndex:
     def reset(self) -> None:
         """Remove every key."""
         self._keys = np.zeros((0, self.dim))
+
+    def remove_first(self, count: int) -> None:
+        """Remove the ``count`` oldest keys."""
+        self._keys = self._keys[count:]
 
     def describe(self) -> dict[str, str]:
         """Backend name, for a run's metadata."""

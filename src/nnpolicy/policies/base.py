@@ -189,18 +189,15 @@ class NNPolicy(ABC):
         first_new = self.buffer.episodes
         for episode in episodes:
             self.buffer.add(episode.observations, episode.actions, episode.rewards)
+        self.index.add(self.keys(first_new))
         limit = self.config.buffer_size
         if limit is not None and self.buffer_units() > limit:
-            self._evict(limit)
-            self.rebuild_index()
-        else:
-            self.index.add(self.keys(first_new))
-
-    def _evict(self, limit: int) -> None:
-        per_episode = self._units_per_episode()
-        excess = self.buffer_units() - limit
-        drop = int(np.searchsorted(np.cumsum(per_episode), excess, side="left")) + 1
-        self.buffer.drop_oldest(min(drop, self.buffer.episodes))
+            # Each episode holds as many index rows as it counts towards the cap.
+            per_episode = self._units_per_episode().copy()  # the buffer shifts under a view
+            excess = self.buffer_units() - limit
+            drop = min(int(np.searchsorted(np.cumsum(per_episode), excess)) + 1, len(per_episode))
+            self.buffer.drop_oldest(drop)
+            self.index.remove_first(int(per_episode[:drop].sum()))
 
     def _units_per_episode(self) -> np.ndarray:
         return np.ones(self.buffer.episodes, dtype=np.int64)
