@@ -156,28 +156,27 @@ def test_a_tampered_buffer_is_refused(saved):
         NNPolicy.load(saved)
 
 
-def test_a_pickle_is_refused_even_with_a_matching_checksum(saved):
+def rewrite_with_checksum(saved, name, array):
+    """Replace one array and fix the checksum, as a careful forger would."""
     from nnpolicy.policies.storage import sha256
 
     data = dict(np.load(saved / "buffer.npz"))
-    data["actions"] = np.array([{"evil": 1}], dtype=object)
+    data[name] = array
     np.savez(saved / "buffer.npz", **data)
     meta = json.loads((saved / "policy.json").read_text())
     meta["buffer_sha256"] = sha256(saved / "buffer.npz")
     (saved / "policy.json").write_text(json.dumps(meta))
+
+
+def test_a_pickle_is_refused_even_with_a_matching_checksum(saved):
+    rewrite_with_checksum(saved, "actions", np.array([{"evil": 1}], dtype=object))
     with pytest.raises(NNPolicyError, match="plain arrays"):
         NNPolicy.load(saved)
 
 
 def test_wrong_shapes_in_the_file_are_refused(saved):
-    from nnpolicy.policies.storage import sha256
-
-    data = dict(np.load(saved / "buffer.npz"))
-    data["observations"] = data["observations"][:, :3]
-    np.savez(saved / "buffer.npz", **data)
-    meta = json.loads((saved / "policy.json").read_text())
-    meta["buffer_sha256"] = sha256(saved / "buffer.npz")
-    (saved / "policy.json").write_text(json.dumps(meta))
+    observations = np.load(saved / "buffer.npz")["observations"]
+    rewrite_with_checksum(saved, "observations", observations[:, :3])
     with pytest.raises(NNPolicyError, match="observations has shape"):
         NNPolicy.load(saved)
 
