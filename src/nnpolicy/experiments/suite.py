@@ -77,12 +77,12 @@ FULL = Scale(
         "SparseDoublePendulum": 15,
         "SparseMountainCar": 15,
     },
-    ppo_steps={"Reacher": 50_000, "HalfCheetah": 100_000},
+    ppo_steps={"Reacher": 50_000, "HalfCheetah": 50_000},
     taus={
         "DenseReacher": (-40.0, -30.0, -20.0, -15.0, -10.0, -7.0),
-        "DenseHalfCheetah": (-300.0, -200.0, -100.0, 0.0, 100.0, 200.0),
+        "DenseHalfCheetah": (-300.0, -200.0, -100.0, 0.0, 100.0),
     },
-    fig4_iterations={"DenseReacher": 20, "DenseHalfCheetah": 8},
+    fig4_iterations={"DenseReacher": 20, "DenseHalfCheetah": 6},
 )
 
 QUICK = Scale(
