@@ -34,7 +34,7 @@ def plot_success(folders: list[Path], out: Path, title: str | None = None) -> Pa
             markersize=3,
             label=run_label(folder),
         )
-    axes.set_xlabel("iteration (training episodes / evaluation episodes)")
+    axes.set_xlabel("iteration (training episodes, then evaluation episodes)")
     axes.set_ylabel("evaluation success rate")
     axes.set_ylim(-0.02, 1.02)
     axes.grid(alpha=0.3)
