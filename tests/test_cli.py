@@ -182,3 +182,14 @@ def test_reproduce_with_a_custom_scale_end_to_end(tmp_path, capsys):
 def test_reproduce_bad_input(args, message, tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path / "x"), *args]) == 2
     assert message in capsys.readouterr().out
+
+
+def test_error_messages_keep_their_brackets(tmp_path, capsys, monkeypatch):
+    import nnpolicy.experiments.parametric as parametric
+
+    def missing():
+        raise parametric.NNPolicyError("needs pip install 'nnpolicy[baselines]'")
+
+    monkeypatch.setattr(parametric, "require_baselines", missing)
+    assert main(["reproduce", "--out", str(tmp_path / "x"), "--only", "fig3"]) == 2
+    assert "nnpolicy[baselines]" in capsys.readouterr().out

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
@@ -407,7 +408,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args.func(args)
     except NNPolicyError as error:
-        console.print(f"[red]error:[/red] {error}", highlight=False, soft_wrap=True)
+        # escaped: messages name pip extras, 'nnpolicy[baselines]', that rich would read as markup
+        console.print(f"[red]error:[/red] {escape(str(error))}", highlight=False, soft_wrap=True)
         return 2
     except KeyboardInterrupt:
         console.print(
