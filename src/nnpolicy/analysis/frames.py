@@ -70,7 +70,7 @@ def write_video(frames: list[np.ndarray], path: Path, fps: int = 30) -> Path:
             iio.imwrite(path, np.stack(frames), fps=fps, codec="libx264", macro_block_size=8)
         except (ImportError, OSError, RuntimeError) as error:
             raise NNPolicyError(
-                f"cannot write mp4 ({error}); pip install imageio-ffmpeg, or write a .gif"
+                f"cannot write mp4 ({error}); pip install 'nnpolicy[video]', or write a .gif"
             ) from None
     else:
         raise NNPolicyError(f"video file must end in .mp4 or .gif, got {path.name}")
