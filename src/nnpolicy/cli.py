@@ -278,7 +278,10 @@ def cmd_video(args: argparse.Namespace) -> None:
         frames.extend(episode)
         outcomes.append("success" if success else "failure")
     path = write_video(frames, Path(args.out), fps=args.fps)
-    console.print(f"wrote {path}: {args.episodes} evaluation episodes ({', '.join(outcomes)})")
+    plural = "s" if args.episodes != 1 else ""
+    console.print(
+        f"wrote {path}: {args.episodes} evaluation episode{plural} ({', '.join(outcomes)})"
+    )
 
 
 def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
