@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 
 from nnpolicy.errors import NNPolicyError  # noqa: E402
 from nnpolicy.policies import NNPolicy  # noqa: E402
-from nnpolicy.rollout.episodes import EVALUATE_SAVED, plan_episode  # noqa: E402
+from nnpolicy.rollout.episodes import EVALUATE_SAVED, reset_seed  # noqa: E402
 from nnpolicy.rollout.make import make_env  # noqa: E402
 
 
@@ -33,16 +33,7 @@ def episode_frames(
         env = make({"width": size, "height": size})
     except NNPolicyError:  # an environment that renders at a size of its own
         env = make({})
-    plan = plan_episode(
-        policy.config.seed,
-        EVALUATE_SAVED,
-        0,
-        number,
-        steps=1,
-        action_space=policy.action_space,
-        noise_fn=lambda rng, steps, size: np.zeros((steps, size)),
-    )
-    observation, _ = env.reset(seed=plan.reset_seed)
+    observation, _ = env.reset(seed=reset_seed(policy.config.seed, EVALUATE_SAVED, 0, number))
     frames = [env.render()]
     state, total, done = None, 0.0, False
     while not done:

@@ -16,7 +16,7 @@ import numpy as np
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies.storage import write_json_atomic
-from nnpolicy.rollout.episodes import EVALUATE_SAVED, plan_episode
+from nnpolicy.rollout.episodes import EVALUATE_SAVED, reset_seed
 from nnpolicy.rollout.make import make_env
 
 RESULT_FILE = "result.json"
@@ -62,16 +62,7 @@ def train_ppo(
     returns, norms, successes = [], [], []
     low, high = env.action_space.low, env.action_space.high  # type: ignore[attr-defined]
     for number in range(eval_episodes):
-        plan = plan_episode(
-            seed,
-            EVALUATE_SAVED,
-            0,
-            number,
-            steps=1,
-            action_space=env.action_space,  # type: ignore[arg-type]
-            noise_fn=lambda rng, n, k: np.zeros((n, k)),
-        )
-        observation, _ = env.reset(seed=plan.reset_seed)
+        observation, _ = env.reset(seed=reset_seed(seed, EVALUATE_SAVED, 0, number))
         total, episode_norms, done, reached = 0.0, [], False, False
         while not done:
             action = np.clip(model.predict(observation, deterministic=True)[0], low, high)

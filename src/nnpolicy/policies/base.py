@@ -87,7 +87,6 @@ class NNPolicy(ABC):
         self.index: NeighbourIndex = make_index(self.config.index, self.key_size)
         self.iterations_done = 0
         self.env_steps = 0
-        self._envs: list[gym.Env[np.ndarray, np.ndarray]] = []
         self._default_simulator: BatchSimulator | None = None
         self._predict_rng = np.random.default_rng([self.config.seed, 3])
 
@@ -126,10 +125,9 @@ class NNPolicy(ABC):
 
     def _simulator(self) -> BatchSimulator:
         """The batch that training and evaluation run on: MuJoCo's own where it applies."""
-        if len(self._envs) < self.config.batch_episodes:
-            self._envs = [self.make_env() for _ in range(self.config.batch_episodes)]
-            self._default_simulator = make_simulator(self._envs, self.config.simulator)
-        assert self._default_simulator is not None
+        if self._default_simulator is None:
+            envs = [self.make_env() for _ in range(self.config.batch_episodes)]
+            self._default_simulator = make_simulator(envs, self.config.simulator)
         return self._default_simulator
 
     # ----- the protocol -------------------------------------------------------------------

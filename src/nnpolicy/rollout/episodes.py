@@ -70,6 +70,19 @@ class Retriever(Protocol):
         ...
 
 
+def _generators(
+    seed: int, phase: int, iteration: int, number: int
+) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
+    """An episode's own generators: for its reset seed, its noise and its random actions."""
+    children = np.random.SeedSequence([seed, phase, iteration, number]).spawn(3)
+    return tuple(np.random.default_rng(child) for child in children)  # type: ignore[return-value]
+
+
+def reset_seed(seed: int, phase: int, iteration: int, number: int) -> int:
+    """The seed an episode resets its environment with (what ``plan_episode`` draws)."""
+    return int(_generators(seed, phase, iteration, number)[0].integers(2**31 - 1))
+
+
 def plan_episode(
     seed: int,
     phase: int,
@@ -81,16 +94,11 @@ def plan_episode(
     noise_fn: Any,
 ) -> EpisodePlan:
     """Draw an episode's reset seed, noise and random actions from its own generators."""
-    reset_ss, noise_ss, random_ss = np.random.SeedSequence([seed, phase, iteration, number]).spawn(
-        3
-    )
-    reset_seed = int(np.random.default_rng(reset_ss).integers(2**31 - 1))
+    reset_rng, noise_rng, random_rng = _generators(seed, phase, iteration, number)
     size = action_space.shape[0]
-    noise = noise_fn(np.random.default_rng(noise_ss), steps, size)
-    random_actions = np.random.default_rng(random_ss).uniform(
-        action_space.low, action_space.high, size=(steps, size)
-    )
-    return EpisodePlan(reset_seed, noise, random_actions)
+    noise = noise_fn(noise_rng, steps, size)
+    random_actions = random_rng.uniform(action_space.low, action_space.high, size=(steps, size))
+    return EpisodePlan(int(reset_rng.integers(2**31 - 1)), noise, random_actions)
 
 
 def run_batch(
