@@ -194,7 +194,7 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
     from nnpolicy.experiments.suite import scale_from_json
 
     only = tuple(part.strip() for part in args.only.split(",") if part.strip())
-    state = {"done": 0, "running": 0, "runs": 0}
+    state = {"done": 0, "runs": 0}
     running: set[str] = set()
     started = time.perf_counter()
     with Progress(
@@ -207,9 +207,9 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
         bar = progress.add_task("reproduce", total=None, counts="planning")
 
         def show() -> None:
-            left = state["runs"] - state["done"] - state["running"]
+            left = state["runs"] - state["done"] - len(running)
             progress.update(
-                bar, counts=f"{state['done']} done, {state['running']} running, {left} left"
+                bar, counts=f"{state['done']} done, {len(running)} running, {left} left"
             )
 
         def on_plan(requests: list) -> None:  # type: ignore[type-arg]
@@ -219,13 +219,10 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
 
         def on_start(request) -> None:  # type: ignore[no-untyped-def]
             running.add(request.name)
-            state["running"] += 1
             show()
 
         def on_done(request) -> None:  # type: ignore[no-untyped-def]
-            if request.name in running:
-                running.discard(request.name)
-                state["running"] -= 1
+            running.discard(request.name)
             state["done"] += 1
             progress.advance(bar, request.cost)
             show()

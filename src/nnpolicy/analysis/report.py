@@ -31,7 +31,7 @@ from nnpolicy.analysis.stats import (  # noqa: E402
     first_iteration_reaching,
     mean_ci,
 )
-from nnpolicy.experiments.backends import STICKY_FILE  # noqa: E402
+from nnpolicy.experiments.backends import STICKY_FILE, is_done  # noqa: E402
 from nnpolicy.experiments.parametric import read_result  # noqa: E402
 from nnpolicy.experiments.run_folder import read_metrics  # noqa: E402
 from nnpolicy.experiments.suite import STICKY_LEVELS, RunRequest  # noqa: E402
@@ -115,12 +115,7 @@ class Report:
 
     def finished(self, request: RunRequest) -> bool:
         """Whether the run's plain files show it finished (checkpoints are not needed)."""
-        folder = self.runs / request.name
-        if request.policy == "ppo":
-            return read_result(folder) is not None
-        if request.sticky and not (folder / STICKY_FILE).is_file():
-            return False
-        return folder.is_dir() and len(read_metrics(folder)) >= request.iterations
+        return is_done(request, self.runs / request.name, checkpoint=False)
 
     def _metrics(self, request: RunRequest) -> list[dict[str, float]]:
         return read_metrics(self.runs / request.name)

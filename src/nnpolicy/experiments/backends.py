@@ -9,14 +9,14 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.parametric import read_result, train_ppo
-from nnpolicy.experiments.run_folder import CHECKPOINT, RunSpec, is_finished, train
+from nnpolicy.experiments.run_folder import CHECKPOINT, RunSpec, is_finished, read_metrics, train
 from nnpolicy.experiments.suite import RunRequest
 from nnpolicy.policies.storage import write_json_atomic
 
@@ -32,11 +32,19 @@ def limit_threads() -> None:
     faiss.omp_set_num_threads(1)
 
 
-def is_done(request: RunRequest, folder: Path) -> bool:
-    """Whether the run's folder holds everything the request asks for."""
+def is_done(request: RunRequest, folder: Path, *, checkpoint: bool = True) -> bool:
+    """Whether the run's folder holds everything the request asks for.
+
+    ``checkpoint=False`` judges by the plain files alone (the metrics rows), as an exported
+    sweep without checkpoints must be judged.
+    """
     if request.policy == "ppo":
         return read_result(folder) is not None
-    return is_finished(folder) and (not request.sticky or (folder / STICKY_FILE).is_file())
+    if request.sticky and not (folder / STICKY_FILE).is_file():
+        return False
+    if checkpoint:
+        return is_finished(folder)
+    return folder.is_dir() and len(read_metrics(folder)) >= request.iterations
 
 
 def execute(request: RunRequest, folder: str) -> str:
@@ -106,21 +114,49 @@ def run_requests(
     if backend == "ray":
         _run_on_ray(pending, runs_root, workers, ray_address, on_start, on_done)
         return
-    by_future: dict[Future[str], RunRequest] = {}
-    queue = list(pending)
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        while queue or by_future:
-            while queue and len(by_future) < workers:
-                request = queue.pop(0)
-                by_future[pool.submit(execute, request, str(runs_root / request.name))] = request
-                if on_start is not None:
-                    on_start(request)
-            finished, _ = wait(by_future, return_when=FIRST_COMPLETED)
+
+        def wait_local(handles: list[Any]) -> list[Any]:
+            finished, _ = wait(handles, return_when=FIRST_COMPLETED)
             for future in finished:
-                request = by_future.pop(future)
                 future.result()  # a failed run stops the sweep with its own error
-                if on_done is not None:
-                    on_done(request)
+            return list(finished)
+
+        _schedule(
+            pending,
+            workers,
+            lambda request: pool.submit(execute, request, str(runs_root / request.name)),
+            wait_local,
+            on_start,
+            on_done,
+        )
+
+
+def _schedule(
+    pending: list[RunRequest],
+    workers: int,
+    submit: Callable[[RunRequest], Any],
+    wait_some: Callable[[list[Any]], list[Any]],
+    on_start: Callable[[RunRequest], None] | None,
+    on_done: Callable[[RunRequest], None] | None,
+) -> None:
+    """Keep ``workers`` runs in flight until every request is done, whatever runs them.
+
+    ``submit`` starts one run and returns its handle; ``wait_some`` blocks until at least one
+    of the handles finishes, raises a failed run's error, and returns the finished handles.
+    """
+    running: dict[Any, RunRequest] = {}
+    queue = list(pending)
+    while queue or running:
+        while queue and len(running) < workers:
+            request = queue.pop(0)
+            running[submit(request)] = request
+            if on_start is not None:
+                on_start(request)
+        for handle in wait_some(list(running)):
+            request = running.pop(handle)
+            if on_done is not None:
+                on_done(request)
 
 
 def _run_on_ray(
@@ -142,21 +178,21 @@ def _run_on_ray(
         else:
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
     remote = ray.remote(num_cpus=1)(execute)
+
+    def wait_ray(refs: list[Any]) -> list[Any]:
+        ready, _ = ray.wait(refs, num_returns=1)
+        ray.get(ready)  # a failed run stops the sweep with its own error
+        return list(ready)
+
     try:
-        by_ref: dict[Any, RunRequest] = {}
-        queue = list(pending)
-        while queue or by_ref:
-            while queue and len(by_ref) < workers:
-                request = queue.pop(0)
-                by_ref[remote.remote(request, str(runs_root / request.name))] = request
-                if on_start is not None:
-                    on_start(request)
-            ready, _ = ray.wait(list(by_ref), num_returns=1)
-            for ref in ready:
-                request = by_ref.pop(ref)
-                ray.get(ref)
-                if on_done is not None:
-                    on_done(request)
+        _schedule(
+            pending,
+            workers,
+            lambda request: remote.remote(request, str(runs_root / request.name)),
+            wait_ray,
+            on_start,
+            on_done,
+        )
     finally:
         if started_here:
             ray.shutdown()
