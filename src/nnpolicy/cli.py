@@ -7,6 +7,7 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from rich.console import Console
 from rich.markup import escape
@@ -16,6 +17,7 @@ from rich.table import Table
 from nnpolicy.errors import NNPolicyError
 
 console = Console()
+errors = Console(stderr=True)
 
 
 def cmd_envs(args: argparse.Namespace) -> None:
@@ -85,13 +87,17 @@ METRICS_SHOWN = (
 )
 
 
+def _folder(text: str, flag: str) -> Path:
+    if not text.strip():
+        raise NNPolicyError(f"{flag} is empty; name a folder, e.g. {flag} runs/reacher")
+    return Path(text)
+
+
 def cmd_train(args: argparse.Namespace) -> None:
     """Train an NN policy into a run folder."""
-    from nnpolicy.experiments.run_folder import RunSpec, continue_training, prepare
+    from nnpolicy.experiments.run_folder import RunSpec, continue_training, open_run
 
-    if args.iterations < 0:
-        raise NNPolicyError(f"--iterations must be >= 0, got {args.iterations}")
-    folder = Path(args.out)
+    folder = _folder(args.out, "--out")
     spec = RunSpec(
         args.env,
         args.policy,
@@ -99,43 +105,44 @@ def cmd_train(args: argparse.Namespace) -> None:
         args.iterations,
         _env_kwargs(args.env_kwargs),
     )
-    spec, policy = prepare(folder, spec, resume=args.resume, force=args.force)
-    remaining = max(0, spec.iterations - policy.iterations_done)
-    per_iteration = spec.config.train_episodes + spec.config.eval_episodes
-    console.print(
-        f"[bold]{spec.policy.upper()}[/bold] on {spec.env_id}, seed {spec.config.seed}: "
-        f"{policy.iterations_done} of {spec.iterations} iterations done -> {folder}"
-    )
-    widths = [max(len(label), 7) for _, label, _ in METRICS_SHOWN]
-    console.print(
-        "  ".join(f"{label:>{w}s}" for (_, label, _), w in zip(METRICS_SHOWN, widths, strict=True))
-    )
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("episodes"),
-        TimeRemainingColumn(),
-        console=console,
-        transient=True,
-    ) as progress:
-        bar = progress.add_task("training", total=remaining * per_iteration)
-
-        def on_iteration(metrics: dict[str, float]) -> None:
-            progress.console.print(
-                "  ".join(
-                    f"{fmt.format(metrics[key]):>{w}s}"
-                    for (key, _, fmt), w in zip(METRICS_SHOWN, widths, strict=True)
-                )
-            )
-
-        continue_training(
-            folder,
-            spec,
-            policy,
-            on_iteration=on_iteration,
-            on_episodes=lambda count: progress.advance(bar, count),
+    with open_run(folder, spec, resume=args.resume, force=args.force) as run:
+        spec, policy = run.spec, run.policy
+        remaining = max(0, spec.iterations - policy.iterations_done)
+        per_iteration = spec.config.train_episodes + spec.config.eval_episodes
+        console.print(
+            f"[bold]{spec.policy.upper()}[/bold] on {spec.env_id}, seed {spec.config.seed}: "
+            f"{policy.iterations_done} of {spec.iterations} iterations done -> {folder}"
         )
+        widths = [max(len(label), 7) for _, label, _ in METRICS_SHOWN]
+        console.print(
+            "  ".join(
+                f"{label:>{w}s}" for (_, label, _), w in zip(METRICS_SHOWN, widths, strict=True)
+            )
+        )
+        with Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("episodes"),
+            TimeRemainingColumn(),
+            console=console,
+            transient=True,
+        ) as progress:
+            bar = progress.add_task("training", total=remaining * per_iteration)
+
+            def on_iteration(metrics: dict[str, float]) -> None:
+                progress.console.print(
+                    "  ".join(
+                        f"{fmt.format(metrics[key]):>{w}s}"
+                        for (key, _, fmt), w in zip(METRICS_SHOWN, widths, strict=True)
+                    )
+                )
+
+            continue_training(
+                run,
+                on_iteration=on_iteration,
+                on_episodes=lambda count: progress.advance(bar, count),
+            )
     console.print(
         f"done: {policy.iterations_done} iterations, buffer {policy.buffer_units()} "
         f"({policy.buffer.episodes} episodes); files in {folder}"
@@ -144,43 +151,53 @@ def cmd_train(args: argparse.Namespace) -> None:
 
 def cmd_evaluate(args: argparse.Namespace) -> None:
     """Evaluate a run's saved policy, optionally with sticky actions."""
-    from nnpolicy.experiments.run_folder import CHECKPOINT, read_spec
+    from nnpolicy.experiments.run_folder import CHECKPOINT, append_evaluations, locked_run
     from nnpolicy.policies import NNPolicy
+    from nnpolicy.validation import POSITIVE, PROBABILITY, check_value
 
-    folder = Path(args.run)
-    read_spec(folder)
-    policy = NNPolicy.load(folder / CHECKPOINT)
-    table = Table(title=f"{policy.kind.upper()} on {policy.env_id}, {args.episodes} episodes")
-    for column in ("sticky p", "success rate", "mean return", "mean |a|"):
-        table.add_column(column)
-    records = []
+    check_value(args.episodes, POSITIVE, "--episodes")
     for sticky in args.sticky:
-        result = policy.evaluate(args.episodes, sticky=sticky)
-        table.add_row(
-            f"{sticky:.2f}",
-            f"{result.success_rate:.3f}",
-            f"{result.return_mean:.3f}",
-            f"{result.action_norm_mean:.3f}",
-        )
-        records.append(
-            {
-                "sticky": sticky,
-                "episodes": args.episodes,
-                "success_rate": result.success_rate,
-                "return_mean": result.return_mean,
-                "action_norm_mean": result.action_norm_mean,
-                "iterations_done": policy.iterations_done,
-            }
-        )
+        check_value(sticky, PROBABILITY, "--sticky")
+    folder = _folder(args.run, "the run folder")
+    with locked_run(folder):
+        policy = NNPolicy.load(folder / CHECKPOINT)
+        table = Table(title=f"{policy.kind.upper()} on {policy.env_id}, {args.episodes} episodes")
+        for column in ("sticky p", "success rate", "mean return", "mean |a|"):
+            table.add_column(column)
+        records = []
+        for sticky in args.sticky:
+            result = policy.evaluate(args.episodes, sticky=sticky)
+            table.add_row(
+                f"{sticky:.2f}",
+                f"{result.success_rate:.3f}",
+                f"{result.return_mean:.3f}",
+                f"{result.action_norm_mean:.3f}",
+            )
+            records.append(
+                {
+                    "sticky": sticky,
+                    "episodes": args.episodes,
+                    "success_rate": result.success_rate,
+                    "return_mean": result.return_mean,
+                    "action_norm_mean": result.action_norm_mean,
+                    "iterations_done": policy.iterations_done,
+                }
+            )
+        append_evaluations(folder, records)
     console.print(table)
-    with (folder / "evaluations.jsonl").open("a") as handle:
-        handle.writelines(json.dumps(record) + "\n" for record in records)
+
+
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
 
 def cmd_plot(args: argparse.Namespace) -> None:
     """Plot evaluation success against iterations."""
     from nnpolicy.analysis.plots import plot_success
 
+    if Path(args.out).suffix.lower() not in PLOT_SUFFIXES:
+        raise NNPolicyError(
+            f"--out must end in one of {', '.join(PLOT_SUFFIXES)}, got {args.out!r}"
+        )
     out = plot_success([Path(run) for run in args.runs], Path(args.out), args.title)
     console.print(f"wrote {out}")
 
@@ -265,8 +282,14 @@ def cmd_video(args: argparse.Namespace) -> None:
     from nnpolicy.analysis.frames import episode_frames, write_video
     from nnpolicy.experiments.run_folder import CHECKPOINT, read_spec
     from nnpolicy.policies import NNPolicy
+    from nnpolicy.validation import Field, check_value
 
-    folder = Path(args.run)
+    check_value(args.episodes, Field("int", minimum=1, maximum=1000), "--episodes")
+    check_value(args.fps, Field("int", minimum=1, maximum=1000), "--fps")
+    check_value(args.size, Field("int", minimum=16, maximum=4096), "--size")
+    if Path(args.out).suffix.lower() not in (".mp4", ".gif"):
+        raise NNPolicyError(f"--out must end in .mp4 or .gif, got {args.out!r}")
+    folder = _folder(args.run, "the run folder")
     read_spec(folder)
     policy = NNPolicy.load(folder / CHECKPOINT)
     frames, outcomes = [], []
@@ -332,7 +355,7 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = argparse.ArgumentParser(prog="nnpolicy", description=__doc__)
+    parser = _Parser(prog="nnpolicy", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     envs = sub.add_parser("envs", help="list the tasks")
     envs.add_argument("--all", action="store_true", help="also the dense variants and PointMass")
@@ -403,20 +426,39 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``nnpolicy`` command."""
-    args = build_parser().parse_args(argv)
+    """Entry point of the ``nnpolicy`` command: 0 on success, 2 on bad input, 130 if stopped."""
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # --help, or a usage error already reported in one line
+        return int(stop.code or 0)
     try:
         args.func(args)
     except NNPolicyError as error:
-        # escaped: messages name pip extras, 'nnpolicy[baselines]', that rich would read as markup
-        console.print(f"[red]error:[/red] {escape(str(error))}", highlight=False, soft_wrap=True)
+        _error(str(error))
+        return 2
+    except OSError as error:  # the file system refused (permissions, a full disk, ...)
+        where = f": {error.filename}" if error.filename else ""
+        _error(f"{error.strerror or error}{where}")
         return 2
     except KeyboardInterrupt:
-        console.print(
+        errors.print(
             "[yellow]interrupted: finished iterations are saved; --resume continues[/yellow]"
         )
         return 130
     return 0
+
+
+def _error(message: str) -> None:
+    # escaped: messages name pip extras, 'nnpolicy[baselines]', that rich would read as markup
+    errors.print(f"[red]error:[/red] {escape(message)}", highlight=False, soft_wrap=True)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, with usage errors in one line on stderr (exit 2), like every other error."""
+
+    def error(self, message: str) -> NoReturn:
+        _error(f"{self.prog}: {message} (see {self.prog} --help)")
+        raise SystemExit(2)
 
 
 if __name__ == "__main__":

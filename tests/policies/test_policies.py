@@ -148,10 +148,14 @@ def test_loading_into_an_env_of_other_shapes_is_refused(saved):
         NNPolicy.load(saved, env="nnpolicy/SparseReacher-v0")
 
 
+def buffer_file(saved):
+    return saved / json.loads((saved / "policy.json").read_text())["buffer_file"]
+
+
 def test_a_tampered_buffer_is_refused(saved):
-    data = dict(np.load(saved / "buffer.npz"))
+    data = dict(np.load(buffer_file(saved)))
     data["actions"] = data["actions"] * 2
-    np.savez(saved / "buffer.npz", **data)
+    np.savez(buffer_file(saved), **data)
     with pytest.raises(NNPolicyError, match="checksum"):
         NNPolicy.load(saved)
 
@@ -160,11 +164,12 @@ def rewrite_with_checksum(saved, name, array):
     """Replace one array and fix the checksum, as a careful forger would."""
     from nnpolicy.policies.storage import sha256
 
-    data = dict(np.load(saved / "buffer.npz"))
+    path = buffer_file(saved)
+    data = dict(np.load(path))
     data[name] = array
-    np.savez(saved / "buffer.npz", **data)
+    np.savez(path, **data)
     meta = json.loads((saved / "policy.json").read_text())
-    meta["buffer_sha256"] = sha256(saved / "buffer.npz")
+    meta["buffer_sha256"] = sha256(path)
     (saved / "policy.json").write_text(json.dumps(meta))
 
 
@@ -175,7 +180,7 @@ def test_a_pickle_is_refused_even_with_a_matching_checksum(saved):
 
 
 def test_wrong_shapes_in_the_file_are_refused(saved):
-    observations = np.load(saved / "buffer.npz")["observations"]
+    observations = np.load(buffer_file(saved))["observations"]
     rewrite_with_checksum(saved, "observations", observations[:, :3])
     with pytest.raises(NNPolicyError, match="observations has shape"):
         NNPolicy.load(saved)

@@ -16,25 +16,24 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
-
-from nnpolicy.analysis import paper_values  # noqa: E402
-from nnpolicy.analysis.stats import (  # noqa: E402
+from nnpolicy.analysis import paper_values
+from nnpolicy.analysis.stats import (
     FINAL_ITERATIONS,
     curve_band,
     final_value,
     first_iteration_reaching,
     mean_ci,
 )
-from nnpolicy.experiments.backends import STICKY_FILE, is_done  # noqa: E402
-from nnpolicy.experiments.parametric import read_result  # noqa: E402
-from nnpolicy.experiments.run_folder import read_metrics  # noqa: E402
-from nnpolicy.experiments.suite import STICKY_LEVELS, RunRequest  # noqa: E402
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.backends import STICKY_FILE, is_done
+from nnpolicy.experiments.parametric import read_result
+from nnpolicy.experiments.run_folder import read_metrics
+from nnpolicy.experiments.suite import STICKY_LEVELS, RunRequest
+from nnpolicy.validation import Field, check_fields
 
 PACKAGES = (
     "nnpolicy",
@@ -129,9 +128,8 @@ class Report:
         tasks = sorted({task for task, _ in groups}, key=_task_order)
         columns = min(3, len(tasks))
         rows_of_plots = math.ceil(len(tasks) / columns)
-        figure, axes = plt.subplots(
-            rows_of_plots, columns, figsize=(4.2 * columns, 3.2 * rows_of_plots), squeeze=False
-        )
+        figure = Figure(figsize=(4.2 * columns, 3.2 * rows_of_plots))
+        axes = figure.subplots(rows_of_plots, columns, squeeze=False)
         lines = [
             "| task | variant | final success (mean [95% CI]) | paper | difference | "
             "iterations to 50% | iterations to 90% |",
@@ -201,7 +199,6 @@ class Report:
             axis.axis("off")
         figure.tight_layout()
         figure.savefig(self.figures / "fig2_success.png", dpi=110)
-        plt.close(figure)
         self.sections.append(
             "## Fig. 2: success rate against iterations\n\n"
             "Each iteration is the training episodes (noise on) followed by the evaluation "
@@ -265,7 +262,8 @@ class Report:
             return
         tasks = sorted(norms, key=lambda t: _task_order("Sparse" + t))
         labels = ["NN1", "NN2", "PPO, penalty", "PPO, no penalty"]
-        figure, axis = plt.subplots(figsize=(1.6 * len(tasks) + 2, 3.4))
+        figure = Figure(figsize=(1.6 * len(tasks) + 2, 3.4))
+        axis = figure.subplots()
         width = 0.2
         for offset, label in enumerate(labels):
             heights, errors = [], []
@@ -291,7 +289,6 @@ class Report:
         axis.legend(fontsize=7)
         figure.tight_layout()
         figure.savefig(self.figures / "fig3_action_norms.png", dpi=110)
-        plt.close(figure)
         lines = [
             "| task | " + " | ".join(labels) + " | PPO success on the sparse reward |",
             "|---|" + "---|" * (len(labels) + 1),
@@ -327,7 +324,8 @@ class Report:
         if not groups:
             return
         tasks = sorted({task for task, _ in groups})
-        figure, axes = plt.subplots(1, len(tasks), figsize=(4.4 * len(tasks), 3.2), squeeze=False)
+        figure = Figure(figsize=(4.4 * len(tasks), 3.2))
+        axes = figure.subplots(1, len(tasks), squeeze=False)
         lines = [
             "| task | tau | final return (mean [95% CI]) | final buffer (episodes) | paper |",
             "|---|---|---|---|---|",
@@ -397,7 +395,6 @@ class Report:
             axis.legend(fontsize=7)
         figure.tight_layout()
         figure.savefig(self.figures / "fig4_threshold.png", dpi=110)
-        plt.close(figure)
         self.sections.append(
             "## Fig. 4: NN-1's return against the threshold, dense rewards\n\n"
             "An episode enters the buffer when its dense return reaches tau; the final return "
@@ -547,13 +544,43 @@ def _task_order(task: str) -> int:
     return ORDER.index(name) if name in ORDER else len(ORDER)
 
 
+SWEEP_FIELDS = {
+    "command": Field("str", optional=True),
+    "scale": Field("str", optional=True),
+}
+
+
 def rebuild(root: Path, frames: bool = True) -> Path:
-    """Write the report of the sweep in ``root`` again from its files, running nothing."""
+    """Write the report of the sweep in ``root`` again from its files, running nothing.
+
+    Refused, leaving the folder as it is, while another command writes the sweep or when it
+    holds no finished run (an empty report would replace the one there).
+    """
+    from nnpolicy.files import locked
+
+    if not (root / "plan.json").is_file():
+        raise NNPolicyError(f"{root} is not a sweep folder: it has no plan.json")
+    with locked(root):
+        return write_report(root, frames)
+
+
+def write_report(root: Path, frames: bool = True) -> Path:
+    """``rebuild`` for a caller that already holds the sweep's lock."""
     from nnpolicy.experiments.backends import read_plan
 
     requests = read_plan(root / "plan.json")
+    runs = root / "runs"
+    if not any(is_done(r, runs / r.name, checkpoint=False) for r in requests):
+        raise NNPolicyError(
+            f"{root} holds no finished run, so there is nothing to report; the report there "
+            "is left as it is"
+        )
     meta_path = root / "sweep.json"
-    meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
+    try:
+        meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise NNPolicyError(f"{meta_path} is not valid JSON ({error})") from None
+    check_fields(meta, SWEEP_FIELDS, str(meta_path))
     seeds = 1 + max((r.seed for r in requests), default=0)
     return Report(root, requests).write(
         meta.get("command", "nnpolicy reproduce"), meta.get("scale", "unknown"), seeds, frames

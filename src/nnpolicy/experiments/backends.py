@@ -16,9 +16,17 @@ from typing import Any
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.parametric import read_result, train_ppo
-from nnpolicy.experiments.run_folder import CHECKPOINT, RunSpec, is_finished, read_metrics, train
+from nnpolicy.experiments.run_folder import (
+    CHECKPOINT,
+    RunSpec,
+    continue_training,
+    is_finished,
+    open_run,
+    read_metrics,
+)
 from nnpolicy.experiments.suite import RunRequest
-from nnpolicy.policies.storage import write_json_atomic
+from nnpolicy.files import write_json_atomic, write_text_atomic
+from nnpolicy.policies import NNPolicy
 
 BACKENDS = ("local", "ray")
 STICKY_FILE = "sticky.json"
@@ -67,23 +75,23 @@ def execute(request: RunRequest, folder: str) -> str:
         request.env_id, request.policy, request.config, request.iterations, request.env_kwargs
     )
     resume = (path / "config.json").is_file()
-    policy = train(path, spec, resume=resume, force=not resume)
-    if request.sticky:
-        from nnpolicy.policies import NNPolicy
-
-        policy = NNPolicy.load(path / CHECKPOINT)
-        records = []
-        for probability in request.sticky:
-            result = policy.evaluate(request.sticky_episodes, sticky=probability)
-            records.append(
-                {
-                    "sticky": probability,
-                    "success_rate": result.success_rate,
-                    "return_mean": result.return_mean,
-                    "episodes": request.sticky_episodes,
-                }
-            )
-        write_json_atomic(path / STICKY_FILE, records)
+    with open_run(path, spec, resume=resume, force=False) as run:
+        policy = continue_training(run)
+        if request.sticky:
+            # the saved policy, as a user would evaluate it, not the live one
+            policy = NNPolicy.load(path / CHECKPOINT)
+            records = []
+            for probability in request.sticky:
+                result = policy.evaluate(request.sticky_episodes, sticky=probability)
+                records.append(
+                    {
+                        "sticky": probability,
+                        "success_rate": result.success_rate,
+                        "return_mean": result.return_mean,
+                        "episodes": request.sticky_episodes,
+                    }
+                )
+            write_json_atomic(path / STICKY_FILE, records)
     return request.name
 
 
@@ -254,4 +262,4 @@ def read_plan(path: Path) -> list[RunRequest]:
 
 def write_plan(requests: Sequence[RunRequest], path: Path) -> None:
     """Record what the sweep runs, for the report and for people."""
-    path.write_text(json.dumps([request_record(r) for r in requests], indent=1) + "\n")
+    write_text_atomic(path, json.dumps([request_record(r) for r in requests], indent=1) + "\n")

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.policies.storage import write_json_atomic
+from nnpolicy.files import write_json_atomic
 from nnpolicy.rollout.episodes import EVALUATE_SAVED, reset_seed
 from nnpolicy.rollout.make import make_env
 

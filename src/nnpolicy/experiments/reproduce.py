@@ -9,8 +9,15 @@ from collections.abc import Callable
 from pathlib import Path
 
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.experiments.backends import request_record, run_requests, write_plan
+from nnpolicy.experiments.backends import is_done, request_record, run_requests, write_plan
+from nnpolicy.experiments.run_folder import (
+    METRICS_JSONL,
+    check_out,
+    read_metrics,
+    write_metrics,
+)
 from nnpolicy.experiments.suite import EXPERIMENTS, FULL, QUICK, RunRequest, Scale, paper_suite
+from nnpolicy.files import locked, write_json_atomic
 
 PLAN_FILE = "plan.json"
 TRAINING_FIELDS = ("env_id", "policy", "iterations", "ppo_steps", "env_kwargs", "config")
@@ -65,30 +72,41 @@ def reproduce(
         if seeds < 1:
             raise NNPolicyError(f"--seeds must be >= 1, got {seeds}")
         chosen = dataclasses.replace(chosen, seeds=seeds)
+    if not only:
+        raise NNPolicyError(f"no experiment chosen; --only takes some of {', '.join(EXPERIMENTS)}")
     requests = paper_suite(chosen, only)
     if any(r.policy == "ppo" for r in requests):
         from nnpolicy.experiments.parametric import require_baselines
 
         require_baselines()
+    check_sweep_out(out)
     out.mkdir(parents=True, exist_ok=True)
-    check_compatible(out, requests, force)
-    write_plan(requests, out / PLAN_FILE)
-    if on_plan is not None:
-        on_plan(requests)
-    run_requests(
-        requests,
-        out / "runs",
-        workers=workers,
-        backend=backend,
-        ray_address=ray_address,
-        on_start=on_start,
-        on_done=on_done,
-    )
-    from nnpolicy.analysis.report import Report
+    with locked(out):
+        check_compatible(out, requests, force)
+        write_plan(requests, out / PLAN_FILE)
+        if on_plan is not None:
+            on_plan(requests)
+        run_requests(
+            requests,
+            out / "runs",
+            workers=workers,
+            backend=backend,
+            ray_address=ray_address,
+            on_start=on_start,
+            on_done=on_done,
+        )
+        from nnpolicy.analysis.report import Report
 
-    name = "custom" if scale is not None else ("quick" if quick else "full")
-    (out / "sweep.json").write_text(json.dumps({"command": command, "scale": name}) + "\n")
-    return Report(out, requests).write(command, name, chosen.seeds, frames=frames)
+        name = "custom" if scale is not None else ("quick" if quick else "full")
+        write_json_atomic(out / "sweep.json", {"command": command, "scale": name})
+        return Report(out, requests).write(command, name, chosen.seeds, frames=frames)
+
+
+def check_sweep_out(folder: Path) -> None:
+    """Refuse a sweep folder that is a file, the current folder or one above it."""
+    if folder.exists() and not folder.is_dir():
+        raise NNPolicyError(f"{folder} exists and is not a folder")
+    check_out(folder)
 
 
 LIGHT_FILES = (
@@ -108,23 +126,30 @@ def export(sweep: Path, target: Path) -> Path:
     report rebuilt anywhere with ``nnpolicy report TARGET``; the frame strips, which need the
     checkpoints, are copied as pictures.
     """
-    from nnpolicy.analysis.report import rebuild
+    from nnpolicy.analysis.report import write_report
     from nnpolicy.experiments.backends import read_plan
 
     requests = read_plan(sweep / PLAN_FILE)
     if target.resolve() == sweep.resolve():
         raise NNPolicyError("--export must name another folder than the sweep")
+    check_sweep_out(target)
+    if not any(is_done(r, sweep / "runs" / r.name, checkpoint=False) for r in requests):
+        raise NNPolicyError(f"{sweep} holds no finished run; there is nothing to export")
     target.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(sweep / PLAN_FILE, target / PLAN_FILE)
-    if (sweep / "sweep.json").is_file():
-        shutil.copy2(sweep / "sweep.json", target / "sweep.json")
-    for request in requests:
-        source = sweep / "runs" / request.name
-        for name in LIGHT_FILES:
-            if (source / name).is_file():
-                (target / "runs" / request.name).mkdir(parents=True, exist_ok=True)
-                shutil.copy2(source / name, target / "runs" / request.name / name)
-    (target / "figures").mkdir(exist_ok=True)
-    for strip in (sweep / "figures").glob("frames_*.png"):
-        shutil.copy2(strip, target / "figures" / strip.name)
-    return rebuild(target, frames=False)
+    with locked(target):
+        shutil.copy2(sweep / PLAN_FILE, target / PLAN_FILE)
+        if (sweep / "sweep.json").is_file():
+            shutil.copy2(sweep / "sweep.json", target / "sweep.json")
+        for request in requests:
+            source, copy = sweep / "runs" / request.name, target / "runs" / request.name
+            for name in LIGHT_FILES:
+                if (source / name).is_file():
+                    copy.mkdir(parents=True, exist_ok=True)
+                    shutil.copy2(source / name, copy / name)
+            if (source / METRICS_JSONL).is_file():
+                # only the rows the checkpoint vouches for: the copy has no checkpoint
+                write_metrics(copy, read_metrics(source))
+        (target / "figures").mkdir(exist_ok=True)
+        for strip in (sweep / "figures").glob("frames_*.png"):
+            shutil.copy2(strip, target / "figures" / strip.name)
+        return write_report(target, frames=False)

@@ -2,35 +2,74 @@
 
 Layout of a run folder::
 
-    config.json      what was asked for (env, policy, NNConfig, target iterations)
-    metrics.csv      one row per finished iteration (columns: METRIC_COLUMNS)
-    metrics.jsonl    the same rows as JSON lines
-    checkpoint/      the policy after the last finished iteration (policy.json, buffer.npz)
+    config.json        what was asked for (env, policy, NNConfig, target iterations)
+    metrics.jsonl      one JSON line per finished iteration (fields: METRIC_COLUMNS)
+    metrics.csv        the same rows as a table, rewritten from metrics.jsonl after each row
+    checkpoint/        the policy after the last finished iteration (policy.json and the
+                       data files it names)
+    evaluations.jsonl  one line per ``nnpolicy evaluate`` result (if any)
+    .nnpolicy.lock     the lock of the command writing the folder, and who that is
 
-Metrics are appended before the checkpoint is written; on resume, rows past the checkpoint are
-dropped and recomputed, which gives the same numbers because every episode's randomness depends
-only on the seed and the episode's place in the run.
+What is guaranteed, whenever a process is killed:
+
+- A new run appears whole or not at all: it is built in a hidden sibling folder and renamed
+  into place. ``--force`` replaces only a run folder (one holding nnpolicy's ``config.json``).
+- Each iteration appends its metrics row (synced to disk), then writes the checkpoint as one
+  unit (see ``nnpolicy.policies.storage``). Rows past the checkpoint are ignored by readers and
+  cut off, atomically, on resume, then recomputed: every episode's randomness depends only on
+  the seed and the episode's place in the run, so the numbers come out the same.
+- One command at a time writes a folder (an exclusive lock); a second is refused with the
+  name of the first.
+- A command that fails checks everything it reads before it writes anything, so a failed
+  command leaves the folder as it was.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import json
+import os
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.files import (
+    LOCK_FILE,
+    FolderLock,
+    append_line,
+    is_locked,
+    remove_partials,
+    sync_folder,
+    write_json_atomic,
+    write_text_atomic,
+)
 from nnpolicy.policies import METRIC_COLUMNS, POLICY_CLASSES, NNConfig, NNPolicy
-from nnpolicy.policies.storage import read_meta, write_json_atomic
+from nnpolicy.policies.config import POLICY_KINDS
+from nnpolicy.policies.storage import META_FILE, read_meta
+from nnpolicy.validation import COUNT, Field, check_fields
 
 CONFIG_FILE = "config.json"
 METRICS_CSV = "metrics.csv"
 METRICS_JSONL = "metrics.jsonl"
+EVALUATIONS_FILE = "evaluations.jsonl"
 CHECKPOINT = "checkpoint"
 RUN_FORMAT = "nnpolicy-run"
+NEW_MARK, OLD_MARK = ".nnpolicy-new-", ".nnpolicy-old-"
+"""Hidden siblings of a run folder while it is created or replaced."""
+
+RUN_FIELDS = {
+    "env_id": Field("str"),
+    "policy": Field("str", choices=POLICY_KINDS),
+    "iterations": COUNT,
+    "env_kwargs": Field("dict"),
+    "config": Field("dict"),
+}
+METRIC_FIELD = Field("float")
 
 
 @dataclass(frozen=True)
@@ -42,6 +81,12 @@ class RunSpec:
     config: NNConfig
     iterations: int
     env_kwargs: dict[str, Any]
+
+    def __post_init__(self) -> None:
+        fields = {name: rule for name, rule in RUN_FIELDS.items() if name != "config"}
+        check_fields({name: getattr(self, name) for name in fields}, fields, "run")
+        if not isinstance(self.config, NNConfig):
+            raise NNPolicyError(f"run config must be an NNConfig, got {type(self.config)}")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for ``config.json``."""
@@ -55,20 +100,18 @@ class RunSpec:
         }
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any], where: Path) -> RunSpec:
-        """Rebuild from ``config.json``, with errors that name the file."""
+    def from_dict(cls, data: Any, where: Path) -> RunSpec:
+        """Rebuild from ``config.json``, with errors that name the file and the field."""
         if not isinstance(data, dict) or data.get("format") != RUN_FORMAT:
             raise NNPolicyError(f"{where} is not an nnpolicy run config")
+        check_fields(data, RUN_FIELDS, str(where))
         try:
-            return cls(
-                env_id=str(data["env_id"]),
-                policy=str(data["policy"]),
-                config=NNConfig.from_dict(data["config"]),
-                iterations=int(data["iterations"]),
-                env_kwargs=dict(data["env_kwargs"]),
-            )
-        except (KeyError, TypeError) as error:
-            raise NNPolicyError(f"{where} lacks or mangles the field {error}") from None
+            config = NNConfig.from_dict(data["config"])
+        except NNPolicyError as error:
+            raise NNPolicyError(f"{where}, config: {error}") from None
+        return cls(
+            data["env_id"], data["policy"], config, int(data["iterations"]), data["env_kwargs"]
+        )
 
 
 def read_spec(folder: Path) -> RunSpec:
@@ -76,96 +119,280 @@ def read_spec(folder: Path) -> RunSpec:
     path = folder / CONFIG_FILE
     if not path.is_file():
         raise NNPolicyError(f"{folder} is not a run folder: it has no {CONFIG_FILE}")
+    return RunSpec.from_dict(_read_json(path), path)
+
+
+def _read_json(path: Path) -> Any:
     try:
-        data = json.loads(path.read_text())
+        return json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise NNPolicyError(f"{path} is not valid JSON ({error})") from None
-    return RunSpec.from_dict(data, path)
+        raise NNPolicyError(f"{path} is not valid JSON ({error}); the file is damaged") from None
 
 
-def read_metrics(folder: Path) -> list[dict[str, float]]:
-    """Every finished iteration's metrics, from ``metrics.jsonl``."""
+def _read_rows(folder: Path, limit: int | None = None) -> list[dict[str, float]]:
+    """The rows of ``metrics.jsonl``, checked, up to ``limit`` (all when None).
+
+    Lines past ``limit`` belong to iterations no checkpoint vouches for and are not read; a
+    half-written last line (an append that a crash cut short) is left out.
+    """
     path = folder / METRICS_JSONL
     if not path.is_file():
         return []
-    rows = []
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
+    text = path.read_text()
+    lines = [line for line in text.split("\n")[: None if text.endswith("\n") else -1]]
+    rows: list[dict[str, float]] = []
+    for number, line in enumerate(lines, start=1):
+        if limit is not None and len(rows) >= limit:
+            break
         if not line.strip():
             continue
         try:
-            rows.append(json.loads(line))
+            row = json.loads(line)
         except json.JSONDecodeError:
             raise NNPolicyError(f"{path} line {number} is not valid JSON") from None
+        check_fields(row, dict.fromkeys(METRIC_COLUMNS, METRIC_FIELD), f"{path} line {number}")
+        if row["iteration"] != len(rows) + 1:
+            raise NNPolicyError(
+                f"{path} line {number} is iteration {row['iteration']}, expected {len(rows) + 1}"
+            )
+        rows.append(row)
     return rows
 
 
-def _write_metrics(folder: Path, rows: list[dict[str, float]]) -> None:
-    with (folder / METRICS_CSV).open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=METRIC_COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
-    (folder / METRICS_JSONL).write_text("".join(json.dumps(row) + "\n" for row in rows))
+def _checkpoint_iterations(folder: Path) -> int | None:
+    if not (folder / CHECKPOINT / META_FILE).is_file():
+        return None
+    return int(read_meta(folder / CHECKPOINT)["iterations_done"])
 
 
-def _append_metrics(folder: Path, row: dict[str, float]) -> None:
-    with (folder / METRICS_CSV).open("a", newline="") as handle:
-        csv.DictWriter(handle, fieldnames=METRIC_COLUMNS).writerow(row)
-    with (folder / METRICS_JSONL).open("a") as handle:
-        handle.write(json.dumps(row) + "\n")
+def read_metrics(folder: Path) -> list[dict[str, float]]:
+    """Every finished iteration's metrics: the rows up to the checkpoint, when there is one.
+
+    A row past the checkpoint belongs to an iteration whose checkpoint was never written (the
+    run stopped in between); it is recomputed on resume, so it is not reported.
+    """
+    return _read_rows(folder, _checkpoint_iterations(folder))
+
+
+def _jsonl(rows: list[dict[str, float]]) -> str:
+    return "".join(json.dumps(row) + "\n" for row in rows)
+
+
+def _csv_view(rows: list[dict[str, float]]) -> str:
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=METRIC_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return text.getvalue()
+
+
+def write_metrics(folder: Path, rows: list[dict[str, float]]) -> None:
+    """Replace both metrics files with ``rows`` (creation, and cutting back on resume)."""
+    write_text_atomic(folder / METRICS_JSONL, _jsonl(rows))
+    write_text_atomic(folder / METRICS_CSV, _csv_view(rows))
 
 
 def is_finished(folder: Path) -> bool:
     """Whether ``folder`` holds a run that did all its iterations."""
     try:
         spec = read_spec(folder)
-        return int(read_meta(folder / CHECKPOINT)["iterations_done"]) >= spec.iterations
+        done = _checkpoint_iterations(folder)
     except NNPolicyError:
         return False
+    return done is not None and done >= spec.iterations
 
 
-def prepare(folder: Path, spec: RunSpec, *, resume: bool, force: bool) -> tuple[RunSpec, NNPolicy]:
-    """Create a new run in ``folder`` or reopen the one there; returns its spec and policy.
+def is_run_folder(folder: Path) -> bool:
+    """Whether ``folder`` was made by nnpolicy as a run folder (its config says so)."""
+    try:
+        read_spec(folder)
+    except NNPolicyError:
+        return False
+    return True
+
+
+def check_out(folder: Path) -> None:
+    """Refuse a folder that a run must never be written to or replace.
+
+    The current folder, one above it, the home folder and the root are refused: replacing
+    them would take the user's files with them, and an empty or unset ``--out`` names them.
+    """
+    if str(folder).strip() == "":
+        raise NNPolicyError("the run folder is empty; name a folder, e.g. --out runs/reacher")
+    target = folder.resolve()
+    here = Path.cwd().resolve()
+    protected = {Path.home().resolve(), Path(target.anchor)}
+    if target in protected or target == here or target in here.parents:
+        raise NNPolicyError(
+            f"{folder} is the current folder, a folder above it, the home folder or the root; "
+            "name a folder of its own for the run, e.g. runs/reacher"
+        )
+    for parent in [target, *target.parents]:
+        if parent.exists() and not parent.is_dir():
+            raise NNPolicyError(f"{parent} is a file, so {folder} cannot be a run folder")
+    absolute = Path(os.path.abspath(folder))
+    for parent in [absolute, *absolute.parents]:
+        if parent.is_symlink() and not parent.exists():
+            raise NNPolicyError(f"{parent} is a link to nothing; remove it or choose another")
+
+
+class Run:
+    """An open run folder: its spec, its policy, and the lock held while it is written."""
+
+    def __init__(self, folder: Path, spec: RunSpec, policy: NNPolicy, lock: FolderLock):
+        self.folder, self.spec, self.policy, self._lock = folder, spec, policy, lock
+
+    def record(self, metrics: dict[str, float]) -> None:
+        """Keep one finished iteration: its metrics row first, then the checkpoint."""
+        append_line(self.folder / METRICS_JSONL, json.dumps(metrics))
+        write_text_atomic(self.folder / METRICS_CSV, _csv_view(_read_rows(self.folder)))
+        self.policy.save(self.folder / CHECKPOINT)
+
+    def close(self) -> None:
+        """Let another command write the folder."""
+        self._lock.release()
+
+    def __enter__(self) -> Run:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_run(folder: Path, spec: RunSpec, *, resume: bool, force: bool) -> Run:
+    """Create a new run in ``folder`` or reopen the one there, locked until ``close``.
 
     A folder that already holds files is never touched without ``resume`` (continue it, with
-    its own config; ``spec.iterations`` may raise the target) or ``force`` (start again).
+    its own config; ``spec.iterations`` may raise the target) or ``force`` (start again; only
+    a run folder can be replaced).
     """
-    if folder.exists() and not folder.is_dir():
-        raise NNPolicyError(f"{folder} exists and is not a folder")
-    occupied = folder.is_dir() and any(folder.iterdir())
+    check_out(folder)
     if resume and (folder / CONFIG_FILE).is_file():
-        stored = read_spec(folder)
-        stored = RunSpec(
-            stored.env_id,
-            stored.policy,
-            stored.config,
-            max(stored.iterations, spec.iterations),
-            stored.env_kwargs,
-        )
-        write_json_atomic(folder / CONFIG_FILE, stored.to_dict())
-        if (folder / CHECKPOINT / "policy.json").is_file():
-            policy = POLICY_CLASSES[stored.policy].load(folder / CHECKPOINT)
-        else:
-            policy = POLICY_CLASSES[stored.policy](
-                stored.env_id, stored.config, env_kwargs=stored.env_kwargs
-            )
-        rows = read_metrics(folder)[: policy.iterations_done]
-        _write_metrics(folder, rows)
-        return stored, policy
+        return _reopen(folder, spec)
+    occupied = folder.is_dir() and any(folder.iterdir())
+    if occupied and resume:
+        raise NNPolicyError(f"{folder} holds files but no run to resume (no {CONFIG_FILE})")
     if occupied and not force:
         raise NNPolicyError(
             f"{folder} already holds files; pass --resume to continue the run there "
             "or --force to replace it"
         )
-    if spec.policy not in POLICY_CLASSES:
-        raise NNPolicyError(f"unknown policy {spec.policy!r}; choose nn1 or nn2")
+    if occupied and not is_run_folder(folder):
+        raise NNPolicyError(
+            f"--force replaces only a run folder made by nnpolicy, and {folder} is not one "
+            f"(it has no valid {CONFIG_FILE}); remove its files yourself or choose another"
+        )
+    return _create(folder, spec, replace_existing=occupied)
+
+
+def _reopen(folder: Path, spec: RunSpec) -> Run:
+    lock = FolderLock(folder).acquire()
+    try:
+        stored = read_spec(folder)
+        if _checkpoint_iterations(folder) is None:
+            raise NNPolicyError(
+                f"{folder} has no checkpoint ({CHECKPOINT}/{META_FILE}): the run folder is "
+                "damaged; --force starts the run again"
+            )
+        policy = POLICY_CLASSES[stored.policy].load(folder / CHECKPOINT)
+        if policy.env_id != stored.env_id or policy.kind != stored.policy:
+            raise NNPolicyError(
+                f"{folder}: the checkpoint holds {policy.kind} on {policy.env_id}, but "
+                f"{CONFIG_FILE} says {stored.policy} on {stored.env_id}"
+            )
+        rows = _read_rows(folder, policy.iterations_done)
+        if len(rows) < policy.iterations_done:
+            raise NNPolicyError(
+                f"{folder / METRICS_JSONL} holds {len(rows)} rows but the checkpoint is at "
+                f"iteration {policy.iterations_done}: the metrics are damaged"
+            )
+        # Everything read is sound: from here on the folder may change.
+        remove_partials(folder)
+        written = (folder / METRICS_JSONL).read_text()
+        if written != _jsonl(rows) or not (folder / METRICS_CSV).is_file():
+            write_metrics(folder, rows)
+        target = max(stored.iterations, spec.iterations)
+        if target != stored.iterations:
+            stored = RunSpec(
+                stored.env_id, stored.policy, stored.config, target, stored.env_kwargs
+            )
+            write_json_atomic(folder / CONFIG_FILE, stored.to_dict())
+    except BaseException:
+        lock.release()
+        raise
+    return Run(folder, stored, policy, lock)
+
+
+def _clean_leftovers(folder: Path) -> None:
+    """Remove the hidden siblings that a killed creation or replacement left behind."""
+    for mark in (NEW_MARK, OLD_MARK):
+        for leftover in folder.parent.glob(f".{folder.name}{mark}*"):
+            if leftover.is_dir() and not is_locked(leftover):
+                shutil.rmtree(leftover, ignore_errors=True)
+
+
+def _create(folder: Path, spec: RunSpec, *, replace_existing: bool) -> Run:
     policy = POLICY_CLASSES[spec.policy](spec.env_id, spec.config, env_kwargs=spec.env_kwargs)
-    if occupied:
-        shutil.rmtree(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(folder / CONFIG_FILE, spec.to_dict())
-    _write_metrics(folder, [])
-    policy.save(folder / CHECKPOINT)
-    return spec, policy
+    if folder.is_symlink():
+        folder = folder.resolve()  # the folder is built beside the link's target, not the link
+    old_lock = FolderLock(folder).acquire() if replace_existing else None
+    try:
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        _clean_leftovers(folder)
+        building = folder.parent / f".{folder.name}{NEW_MARK}{os.getpid()}"
+        if building.exists():
+            shutil.rmtree(building)
+        building.mkdir()
+        lock = FolderLock(building).acquire()
+        try:
+            write_json_atomic(building / CONFIG_FILE, spec.to_dict())
+            write_metrics(building, [])
+            policy.save(building / CHECKPOINT)
+            if replace_existing:
+                aside = folder.parent / f".{folder.name}{OLD_MARK}{os.getpid()}"
+                os.rename(folder, aside)
+                os.rename(building, folder)
+                sync_folder(folder.parent)
+                shutil.rmtree(aside)
+            else:
+                try:
+                    os.rename(building, folder)  # replaces an empty folder, never a full one
+                except OSError:
+                    shutil.rmtree(building, ignore_errors=True)
+                    raise NNPolicyError(
+                        f"{folder} was filled by another command meanwhile; "
+                        "use --resume or another folder"
+                    ) from None
+                sync_folder(folder.parent)
+        except BaseException:
+            lock.release()
+            raise
+    finally:
+        if old_lock is not None:
+            old_lock.release()
+    lock.folder = folder
+    return Run(folder, spec, policy, lock)
+
+
+def continue_training(
+    run: Run,
+    *,
+    on_iteration: Callable[[dict[str, float]], None] | None = None,
+    on_episodes: Callable[[int], None] | None = None,
+) -> NNPolicy:
+    """Run an open run's remaining iterations, saving metrics and checkpoint after each."""
+
+    def record(metrics: dict[str, float]) -> None:
+        run.record(metrics)
+        if on_iteration is not None:
+            on_iteration(metrics)
+
+    run.policy.learn(
+        max(0, run.spec.iterations - run.policy.iterations_done),
+        callback=record,
+        on_episodes=on_episodes,
+    )
+    return run.policy
 
 
 def train(
@@ -178,29 +405,39 @@ def train(
     on_episodes: Callable[[int], None] | None = None,
 ) -> NNPolicy:
     """Train the run in ``folder`` up to ``spec.iterations``, checkpointing every iteration."""
-    spec, policy = prepare(folder, spec, resume=resume, force=force)
-    return continue_training(
-        folder, spec, policy, on_iteration=on_iteration, on_episodes=on_episodes
-    )
+    with open_run(folder, spec, resume=resume, force=force) as run:
+        return continue_training(run, on_iteration=on_iteration, on_episodes=on_episodes)
 
 
-def continue_training(
-    folder: Path,
-    spec: RunSpec,
-    policy: NNPolicy,
-    *,
-    on_iteration: Callable[[dict[str, float]], None] | None = None,
-    on_episodes: Callable[[int], None] | None = None,
-) -> NNPolicy:
-    """Run a prepared run's remaining iterations, saving metrics and checkpoint after each."""
+def append_evaluations(folder: Path, records: list[dict[str, Any]]) -> None:
+    """Add evaluation results to the run's ``evaluations.jsonl`` (caller holds the lock)."""
+    for record in records:
+        append_line(folder / EVALUATIONS_FILE, json.dumps(record))
 
-    def record(metrics: dict[str, float]) -> None:
-        _append_metrics(folder, metrics)
-        policy.save(folder / CHECKPOINT)
-        if on_iteration is not None:
-            on_iteration(metrics)
 
-    policy.learn(
-        max(0, spec.iterations - policy.iterations_done), callback=record, on_episodes=on_episodes
-    )
-    return policy
+@contextlib.contextmanager
+def locked_run(folder: Path) -> Iterator[Path]:
+    """Hold a run folder's lock (for commands that add to a finished run)."""
+    read_spec(folder)
+    lock = FolderLock(folder).acquire()
+    try:
+        yield folder
+    finally:
+        lock.release()
+
+
+__all__ = [
+    "CHECKPOINT",
+    "CONFIG_FILE",
+    "LOCK_FILE",
+    "Run",
+    "RunSpec",
+    "append_evaluations",
+    "continue_training",
+    "is_finished",
+    "locked_run",
+    "open_run",
+    "read_metrics",
+    "read_spec",
+    "train",
+]

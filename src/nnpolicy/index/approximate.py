@@ -64,8 +64,19 @@ class IVFIndex(FaissIndex):
         self._next_id += len(keys)
 
     def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Approximate nearest stored key of each query."""
+        """Approximate nearest stored key of each query, never a missing one.
+
+        A query whose probed cells are all empty (eviction empties cells) gets faiss's -1;
+        those queries are searched again over every cell, which is exact up to the rounding.
+        """
         distances, ids = super().search(queries)
+        missing = np.flatnonzero(ids < 0)
+        if len(missing):
+            everywhere = faiss.SearchParametersIVF(nprobe=self.nlist)  # type: ignore[call-arg]
+            again, again_ids = self._index.search(
+                as_keys(queries[missing], self.dim), 1, params=everywhere
+            )
+            distances[missing], ids[missing] = again[:, 0], again_ids[:, 0]
         return distances, ids - self._removed
 
     def all_keys(self) -> np.ndarray:
@@ -84,6 +95,27 @@ class IVFIndex(FaissIndex):
         """Remove every key (the cells stay as trained)."""
         self._index.reset()
         self._removed = self._next_id = 0
+
+    def to_bytes(self) -> bytes:
+        """The trained index with its keys, in faiss's own serialisation."""
+        return bytes(faiss.serialize_index(self._index))
+
+    @classmethod
+    def from_bytes(cls, data: bytes, removed: int, next_id: int) -> IVFIndex:
+        """The index ``to_bytes`` wrote; ``removed`` and ``next_id`` as they were then."""
+        index = cls.__new__(cls)
+        loaded = faiss.deserialize_index(np.frombuffer(data, dtype=np.uint8))
+        if not isinstance(loaded, faiss.IndexIVFScalarQuantizer):
+            raise ValueError(f"expected an IVF scalar-quantizer index, got {type(loaded).__name__}")
+        index._index = loaded
+        index._quantizer = loaded.quantizer  # type: ignore[assignment]
+        index.dim, index.nlist = int(loaded.d), int(loaded.nlist)
+        index._removed, index._next_id = int(removed), int(next_id)
+        if len(index) != next_id - removed:
+            raise ValueError(
+                f"the index holds {len(index)} keys, its record says {next_id - removed}"
+            )
+        return index
 
     def describe(self) -> dict[str, Any]:
         """Backend and settings, for a run's metadata."""
@@ -123,7 +155,10 @@ class AutoIndex:
     core, twenty times what the inverted file costs, and collection makes one query a step.
 
     The inverted file is retrained whenever the number of keys has grown ``growth`` times since
-    its last training, so its cells keep fitting the data; each (re)build measures recall.
+    its last training, or when half of the keys it was trained on have been evicted (its cells
+    then describe data that is gone), so its cells keep fitting the data; each (re)build
+    measures recall. ``state`` and ``restore`` carry the trained cells across a save, so that a
+    loaded policy searches exactly as the live one did.
     """
 
     def __init__(self, dim: int, switch_at: int = 10_000, nprobe: int = 8, growth: float = 4.0):
@@ -134,6 +169,7 @@ class AutoIndex:
         self._exact: FlatIndex | None = FlatIndex(dim)
         self._ivf: IVFIndex | None = None
         self._trained_at = 0
+        self._removed_since_training = 0
         self.recall: float | None = None
 
     def __len__(self) -> int:
@@ -155,6 +191,7 @@ class AutoIndex:
         self._ivf = IVFIndex.from_keys(keys, self.nprobe)
         self._exact = None
         self._trained_at = len(keys)
+        self._removed_since_training = 0
         self.recall = measured_recall(self._ivf, keys)
 
     def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -165,16 +202,62 @@ class AutoIndex:
 
     def remove_first(self, count: int) -> None:
         """Remove the ``count`` oldest keys, from whichever backend is active."""
-        active = self._ivf if self._ivf is not None else self._exact
-        assert active is not None
-        active.remove_first(count)
+        if self._ivf is None:
+            assert self._exact is not None
+            self._exact.remove_first(count)
+            return
+        self._ivf.remove_first(count)
+        self._removed_since_training += count
+        if 2 * self._removed_since_training >= self._trained_at and len(self._ivf) > 0:
+            self._build(self._ivf.all_keys())
 
     def reset(self) -> None:
         """Remove every key and go back to exact search."""
         self._exact, self._ivf, self._trained_at, self.recall = FlatIndex(self.dim), None, 0, None
+        self._removed_since_training = 0
 
     def describe(self) -> dict[str, Any]:
         """Which backend is active, and its measured recall once approximate."""
         if self._ivf is None:
             return {"backend": "exact", "switch_at": self.switch_at}
         return {**self._ivf.describe(), "recall": self.recall, "trained_on": self._trained_at}
+
+    def state(self) -> tuple[dict[str, Any], bytes | None]:
+        """What ``restore`` needs: plain numbers, and the trained inverted file if one is active.
+
+        While exact, the keys are all there is: None, rebuilt from the buffer on loading.
+        """
+        if self._ivf is None:
+            return {"backend": "exact"}, None
+        numbers = {
+            "backend": "ivf",
+            "trained_at": self._trained_at,
+            "removed_since_training": self._removed_since_training,
+            "recall": self.recall,
+            "removed": self._ivf._removed,
+            "next_id": self._ivf._next_id,
+        }
+        return numbers, self._ivf.to_bytes()
+
+    def restore(self, numbers: dict[str, Any], data: bytes, keys: np.ndarray) -> None:
+        """Take up the inverted file that ``state`` described, checked against ``keys``.
+
+        ``keys`` are the buffer's keys in row order: the restored index must hold as many, of
+        this dimension, and a sample of them read back must match (to the 16-bit rounding).
+        """
+        ivf = IVFIndex.from_bytes(data, int(numbers["removed"]), int(numbers["next_id"]))
+        if ivf.dim != self.dim or len(ivf) != len(keys):
+            raise ValueError(
+                f"the saved index holds {len(ivf)} keys of size {ivf.dim}; the buffer has "
+                f"{len(keys)} of size {self.dim}"
+            )
+        sample = np.unique(np.linspace(0, len(keys) - 1, min(len(keys), 64)).astype(np.int64))
+        stored = ivf._index.reconstruct_batch(sample + ivf._removed)
+        expected = as_keys(keys[sample], self.dim)
+        if not np.allclose(stored, expected, rtol=2e-3, atol=1e-3):
+            raise ValueError("the saved index does not hold the buffer's keys")
+        self._ivf, self._exact = ivf, None
+        self._trained_at = int(numbers["trained_at"])
+        self._removed_since_training = int(numbers["removed_since_training"])
+        recall = numbers.get("recall")
+        self.recall = None if recall is None else float(recall)

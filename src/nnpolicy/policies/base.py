@@ -31,6 +31,7 @@ from nnpolicy.rollout.episodes import (
 )
 from nnpolicy.rollout.make import horizon, make_env, make_simulator
 from nnpolicy.rollout.simulators import BatchSimulator
+from nnpolicy.validation import COUNT, POSITIVE, PROBABILITY, check_value
 
 METRIC_COLUMNS = (
     "iteration",
@@ -217,8 +218,7 @@ class NNPolicy(ABC):
         ``callback`` receives each iteration's metrics (``METRIC_COLUMNS``) as it ends;
         ``on_episodes`` the size of every finished batch of episodes.
         """
-        if int(iterations) != iterations or iterations < 0:
-            raise NNPolicyError(f"iterations must be a whole number >= 0, got {iterations}")
+        check_value(iterations, COUNT, "iterations")
         c = self.config
         for _ in range(int(iterations)):
             started = time.perf_counter()
@@ -248,8 +248,8 @@ class NNPolicy(ABC):
 
         Episodes are drawn from a stream of their own, so repeated calls agree.
         """
-        if int(episodes) != episodes or episodes < 1:
-            raise NNPolicyError(f"episodes must be a whole number >= 1, got {episodes}")
+        check_value(episodes, POSITIVE, "episodes")
+        check_value(sticky, PROBABILITY, "sticky")
         envs = [
             self.make_env(sticky=sticky) for _ in range(min(episodes, self.config.batch_episodes))
         ]
@@ -299,6 +299,8 @@ class NNPolicy(ABC):
             raise NNPolicyError(
                 f"observation has {observation.shape[1]} numbers, expected {self.observation_size}"
             )
+        if not np.all(np.isfinite(observation)):
+            raise NNPolicyError("observation holds NaN or infinite values; no neighbour is near it")
         rng = self._predict_rng
         if len(self.index) == 0:
             return rng.uniform(self.action_space.low, self.action_space.high), state

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.index import INDEX_KINDS
+from nnpolicy.rollout.make import SIMULATORS
+from nnpolicy.validation import BIG, COUNT, Field, field_problems
 
 NOISE_KINDS = ("ou", "gaussian", "none")
 POLICY_KINDS = ("nn1", "nn2")
@@ -49,29 +51,9 @@ class NNConfig:
     """auto: MuJoCo's own batch for the MuJoCo tasks (same episodes, faster); gymnasium."""
 
     def __post_init__(self) -> None:
-        problems = []
-        if not math.isfinite(self.threshold):
-            problems.append(f"threshold must be a finite number, got {self.threshold}")
-        for name in ("train_episodes", "eval_episodes"):
-            if getattr(self, name) < 0:
-                problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("history", "batch_episodes", "action_repeat"):
-            if getattr(self, name) < 1:
-                problems.append(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.noise not in NOISE_KINDS:
-            problems.append(f"noise must be one of {', '.join(NOISE_KINDS)}, got {self.noise!r}")
-        if self.noise_sigma < 0 or self.ou_theta < 0 or self.ou_dt <= 0:
-            problems.append("noise_sigma and ou_theta must be >= 0 and ou_dt > 0")
-        if self.buffer_size is not None and self.buffer_size < 1:
-            problems.append(f"buffer_size must be >= 1 or None, got {self.buffer_size}")
-        if self.max_episode_steps is not None and self.max_episode_steps < 1:
-            problems.append(f"max_episode_steps must be >= 1, got {self.max_episode_steps}")
-        if self.simulator not in ("auto", "gymnasium"):
-            problems.append(f"simulator must be auto or gymnasium, got {self.simulator!r}")
-        if self.seed < 0:
-            problems.append(f"seed must be >= 0, got {self.seed}")
+        problems = field_problems(dataclasses.asdict(self), CONFIG_FIELDS)
         if problems:
-            raise NNPolicyError("; ".join(problems))
+            raise NNPolicyError("NNConfig: " + "; ".join(problems))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data, for JSON."""
@@ -81,7 +63,29 @@ class NNConfig:
     def from_dict(cls, data: dict[str, Any]) -> NNConfig:
         """Rebuild from ``to_dict`` output, refusing unknown fields."""
         known = {f.name for f in dataclasses.fields(cls)}
+        if not isinstance(data, dict):
+            raise NNPolicyError(f"a config must be a JSON object, got {type(data).__name__}")
         unknown = sorted(set(data) - known)
         if unknown:
             raise NNPolicyError(f"unknown config fields: {', '.join(unknown)}")
         return cls(**data)
+
+
+CONFIG_FIELDS: dict[str, Field] = {
+    "threshold": Field("float"),
+    "train_episodes": COUNT,
+    "eval_episodes": COUNT,
+    "noise": Field("str", choices=NOISE_KINDS),
+    "noise_sigma": Field("float", minimum=0.0, maximum=1e3),
+    "ou_theta": Field("float", minimum=0.0, maximum=1e3),
+    "ou_dt": Field("float", above=0.0, maximum=1e3),
+    "history": Field("int", minimum=1, maximum=10_000),
+    "buffer_size": Field("int", minimum=1, maximum=BIG, optional=True),
+    "batch_episodes": Field("int", minimum=1, maximum=100_000),
+    "seed": Field("int", minimum=0, below=2**63),
+    "index": Field("str", choices=INDEX_KINDS),
+    "action_repeat": Field("int", minimum=1, maximum=10_000),
+    "max_episode_steps": Field("int", minimum=1, maximum=BIG, optional=True),
+    "simulator": Field("str", choices=SIMULATORS),
+}
+"""What each field of ``NNConfig`` must be: checked on every construction, so also on load."""

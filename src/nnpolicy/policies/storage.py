@@ -1,4 +1,4 @@
-"""Saving and loading policies as plain data: ``policy.json`` and ``buffer.npz`` (no pickle).
+"""Saving and loading policies as plain data: ``policy.json`` and the files it names (no pickle).
 
 A saved folder may come from anywhere, so loading checks everything before using it: the
 format, a checksum of the arrays, their dtypes and shapes, and the environment's spaces.
@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -16,21 +17,49 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.files import partial_name, remove, remove_partials, replace, write_json_atomic
 from nnpolicy.policies.buffer import Buffer
-from nnpolicy.policies.config import NNConfig
+from nnpolicy.policies.config import POLICY_KINDS, NNConfig
+from nnpolicy.validation import COUNT, POSITIVE, Field, check_fields
 
 if TYPE_CHECKING:
     from nnpolicy.policies.base import NNPolicy
 
 FORMAT = "nnpolicy-policy"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 META_FILE = "policy.json"
-ARRAYS_FILE = "buffer.npz"
+LEGACY_ARRAYS_FILE = "buffer.npz"
+"""Format 1 kept the arrays under this one name, replaced in place."""
 ARRAY_DTYPES = {
     "observations": np.float64,
     "actions": np.float64,
     "rewards": np.float64,
     "lengths": np.int64,
+}
+DATA_FILE = re.compile(r"(buffer|index)-[0-9a-f]{16}\.(npz|faiss)")
+"""Names of the data files ``policy.json`` may point to (nothing else, no paths)."""
+
+META_FIELDS = {
+    "kind": Field("str", choices=POLICY_KINDS),
+    "env_id": Field("str"),
+    "env_kwargs": Field("dict"),
+    "observation_size": POSITIVE,
+    "action_size": POSITIVE,
+    "config": Field("dict"),
+    "iterations_done": COUNT,
+    "env_steps": Field("int", minimum=0, maximum=10**18),
+    "buffer_sha256": Field("str"),
+}
+INDEX_FIELDS = {
+    "backend": Field("str", choices=("exact", "ivf")),
+    "file": Field("str", optional=True),
+    "sha256": Field("str", optional=True),
+    "trained_at": Field("int", minimum=1, maximum=10**12, optional=True),
+    "removed_since_training": Field("int", minimum=0, maximum=10**12, optional=True),
+    "removed": Field("int", minimum=0, maximum=10**15, optional=True),
+    "next_id": Field("int", minimum=0, maximum=10**15, optional=True),
+    "recall": Field("float", minimum=0.0, maximum=1.0, optional=True),
 }
 
 
@@ -43,22 +72,44 @@ def sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def write_json_atomic(path: Path, data: Any) -> None:
-    """Write JSON so that a crash leaves either the old file or the new one, never half."""
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
-    os.replace(partial, path)
+def _write_data_file(folder: Path, stem: str, suffix: str, write: Any) -> tuple[str, str]:
+    """Write a data file under a name made from its checksum; returns (name, sha256).
+
+    ``write`` fills an open binary file. A name that depends on the content is never
+    overwritten with other bytes, so the ``policy.json`` in place always finds its files.
+    """
+    partial = partial_name(folder / f"{stem}{suffix}")
+    with partial.open("wb") as handle:
+        write(handle)
+        handle.flush()
+        os.fsync(handle.fileno())
+    digest = sha256(partial)
+    name = f"{stem}-{digest[:16]}{suffix}"
+    replace(partial, folder / name)
+    return name, digest
 
 
 def save_policy(policy: NNPolicy, folder: Path) -> Path:
-    """Write ``policy`` into ``folder`` (created if needed); returns the folder."""
+    """Write ``policy`` into ``folder`` (created if needed); returns the folder.
+
+    The data files are written first under new names, then ``policy.json`` is replaced in one
+    rename, then the files it no longer names are removed: a crash at any point leaves the
+    folder holding either the previous policy or this one, whole.
+    """
     from nnpolicy import __version__
 
     folder.mkdir(parents=True, exist_ok=True)
-    arrays = folder / ARRAYS_FILE
-    partial = folder / (ARRAYS_FILE + ".partial.npz")
-    np.savez(partial, **policy.buffer.state())  # type: ignore[arg-type]
-    os.replace(partial, arrays)
+    remove_partials(folder)
+    arrays = policy.buffer.state()
+    buffer_file, buffer_sha = _write_data_file(
+        folder, "buffer", ".npz", lambda handle: np.savez(handle, **arrays)  # type: ignore[arg-type]
+    )
+    numbers, blob = index_state(policy.index)
+    index = {**numbers}
+    if blob is not None:
+        index["file"], index["sha256"] = _write_data_file(
+            folder, "index", ".faiss", lambda handle: handle.write(blob)
+        )
     meta = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -71,11 +122,24 @@ def save_policy(policy: NNPolicy, folder: Path) -> Path:
         "config": policy.config.to_dict(),
         "iterations_done": policy.iterations_done,
         "env_steps": policy.env_steps,
-        "buffer_sha256": sha256(arrays),
+        "buffer_file": buffer_file,
+        "buffer_sha256": buffer_sha,
         "index": policy.index.describe(),
+        "index_state": index,
     }
     write_json_atomic(folder / META_FILE, meta)
+    keep = {buffer_file, index.get("file")}
+    for old in [*folder.glob("buffer-*.npz"), *folder.glob("index-*.faiss")]:
+        if old.name not in keep:
+            remove(old)
+    remove(folder / LEGACY_ARRAYS_FILE)
     return folder
+
+
+def index_state(index: Any) -> tuple[dict[str, Any], bytes | None]:
+    """An index's saved state: exact indexes are rebuilt from the buffer, so need none."""
+    state = getattr(index, "state", None)
+    return state() if state is not None else ({"backend": "exact"}, None)
 
 
 def read_meta(folder: Path) -> dict[str, Any]:
@@ -93,33 +157,49 @@ def read_meta(folder: Path) -> dict[str, Any]:
         ) from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise NNPolicyError(f"{meta_path} is not an nnpolicy policy file")
-    if meta.get("format_version") != FORMAT_VERSION:
+    if meta.get("format_version") not in READABLE_VERSIONS:
         raise NNPolicyError(
-            f"{meta_path} has format version {meta.get('format_version')}; this nnpolicy reads "
-            f"version {FORMAT_VERSION}"
+            f"{meta_path} has format version {meta.get('format_version')!r}; this nnpolicy "
+            f"reads versions {', '.join(map(str, READABLE_VERSIONS))}"
         )
-    required = {
-        "kind",
-        "env_id",
-        "env_kwargs",
-        "observation_size",
-        "action_size",
-        "config",
-        "iterations_done",
-        "env_steps",
-        "buffer_sha256",
-    }
-    missing = sorted(required - set(meta))
-    if missing:
-        raise NNPolicyError(f"{meta_path} lacks the fields {', '.join(missing)}")
+    fields = dict(META_FIELDS)
+    if meta["format_version"] >= 2:
+        fields["buffer_file"] = Field("str")
+        fields["index_state"] = Field("dict")
+    check_fields(meta, fields, str(meta_path))
+    if not re.fullmatch(r"[0-9a-f]{64}", meta["buffer_sha256"]):
+        raise NNPolicyError(f"{meta_path}: buffer_sha256 must be 64 hex digits")
+    if meta["format_version"] >= 2:
+        if not DATA_FILE.fullmatch(meta["buffer_file"]):
+            raise NNPolicyError(f"{meta_path}: buffer_file {meta['buffer_file']!r} is not a name")
+        _check_index_state(meta["index_state"], meta_path)
     return meta
 
 
+def _check_index_state(index: dict[str, Any], meta_path: Path) -> None:
+    check_fields(index, INDEX_FIELDS, f"{meta_path}, index_state")
+    if index["backend"] == "ivf":
+        missing = [k for k in INDEX_FIELDS if k != "recall" and index.get(k) is None]
+        if missing:
+            raise NNPolicyError(f"{meta_path}, index_state lacks {', '.join(missing)}")
+        if not DATA_FILE.fullmatch(index["file"]) or not re.fullmatch(
+            r"[0-9a-f]{64}", index["sha256"]
+        ):
+            raise NNPolicyError(f"{meta_path}, index_state names no valid index file")
+        if index["removed"] > index["next_id"]:
+            raise NNPolicyError(f"{meta_path}, index_state: removed exceeds next_id")
+
+
+def arrays_file(meta: dict[str, Any]) -> str:
+    """The name of the arrays file that ``meta`` points to."""
+    return meta["buffer_file"] if meta["format_version"] >= 2 else LEGACY_ARRAYS_FILE
+
+
 def read_arrays(folder: Path, meta: dict[str, Any]) -> dict[str, np.ndarray]:
-    """The checked arrays of ``folder/buffer.npz``."""
-    path = folder / ARRAYS_FILE
+    """The checked arrays of the data file that ``policy.json`` names."""
+    path = folder / arrays_file(meta)
     if not path.is_file():
-        raise NNPolicyError(f"{folder} holds no {ARRAYS_FILE}")
+        raise NNPolicyError(f"{folder} holds no {path.name}, which {META_FILE} names")
     if sha256(path) != meta["buffer_sha256"]:
         raise NNPolicyError(
             f"{path} does not match the checksum in {META_FILE}: it was changed or damaged"
@@ -172,7 +252,32 @@ def load_policy(folder: Path, env_id: str | None = None) -> NNPolicy:
     if mismatches:
         raise NNPolicyError(f"{folder} does not fit the environment: " + "; ".join(mismatches))
     policy.buffer = Buffer.from_state(arrays)
-    policy.rebuild_index()
+    saved_index = meta.get("index_state", {"backend": "exact"})
+    if saved_index["backend"] == "ivf":
+        _restore_index(policy, folder, saved_index)
+    else:
+        policy.rebuild_index()
     policy.iterations_done = int(meta["iterations_done"])
     policy.env_steps = int(meta["env_steps"])
     return policy
+
+
+def _restore_index(policy: NNPolicy, folder: Path, saved: dict[str, Any]) -> None:
+    """Take up the saved inverted file, so that the loaded policy searches as the saved one."""
+    path = folder / saved["file"]
+    if not path.is_file():
+        raise NNPolicyError(f"{folder} holds no {saved['file']}, which {META_FILE} names")
+    if sha256(path) != saved["sha256"]:
+        raise NNPolicyError(
+            f"{path} does not match the checksum in {META_FILE}: it was changed or damaged"
+        )
+    restore = getattr(policy.index, "restore", None)
+    if restore is None:
+        raise NNPolicyError(
+            f"{folder} was saved with an approximate index but its config asks for "
+            f"index {policy.config.index!r}"
+        )
+    try:
+        restore(saved, path.read_bytes(), policy.keys(0))
+    except (ValueError, RuntimeError) as error:
+        raise NNPolicyError(f"{path} cannot be used: {error}") from None

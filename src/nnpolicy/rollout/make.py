@@ -14,6 +14,7 @@ import nnpolicy.envs  # noqa: F401  registers the nnpolicy/ tasks
 from nnpolicy.envs import ActionRepeat
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.rollout.simulators import BatchSimulator, GymnasiumBatch
+from nnpolicy.validation import PROBABILITY, check_value
 
 
 def make_env(
@@ -39,8 +40,10 @@ def make_env(
             f"cannot make environment {env_id!r}: {error} "
             "(`nnpolicy envs` lists the built-in tasks)"
         ) from None
-    except TypeError as error:
-        raise NNPolicyError(f"bad arguments for environment {env_id!r}: {error}") from None
+    except Exception as error:  # an env's constructor may raise anything for bad arguments
+        raise NNPolicyError(
+            f"cannot make environment {env_id!r} with {kwargs}: {type(error).__name__}: {error}"
+        ) from None
     check_spaces(env, env_id)
     if env.spec is None or env.spec.max_episode_steps is None:
         raise NNPolicyError(
@@ -48,9 +51,8 @@ def make_env(
         )
     if action_repeat > 1:
         env = ActionRepeat(env, action_repeat)
+    check_value(sticky, PROBABILITY, "sticky probability")
     if sticky > 0.0:
-        if not 0.0 < sticky < 1.0:
-            raise NNPolicyError(f"sticky probability must be in [0, 1), got {sticky}")
         env = StickyAction(env, repeat_action_probability=sticky)
     return env
 
