@@ -1,6 +1,5 @@
 import os
 
-os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import nnpolicy  # noqa: E402,F401  registers the tasks

@@ -3,12 +3,7 @@
 Importing the package registers the ``nnpolicy/...`` Gymnasium environments.
 """
 
-import os
-
-# MuJoCo picks its OpenGL back end when first imported; EGL renders off screen with no display.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-from nnpolicy.envs import TASKS, ActionRepeat  # noqa: E402
+from nnpolicy.envs import TASKS, ActionRepeat
 
 __version__ = "0.1.0"
 

@@ -4,22 +4,21 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from nnpolicy.errors import NNPolicyError  # noqa: E402
-from nnpolicy.policies import NNPolicy  # noqa: E402
-from nnpolicy.rollout.episodes import EVALUATE_SAVED, reset_seed  # noqa: E402
-from nnpolicy.rollout.make import make_env  # noqa: E402
+from nnpolicy.envs.mujoco_hooks import offscreen_gl
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.policies import NNPolicy
+from nnpolicy.rollout.episodes import EVALUATE_SAVED, reset_seed
+from nnpolicy.rollout.make import make_env
 
 
 def episode_frames(
     policy: NNPolicy, number: int = 0, size: int = 240
 ) -> tuple[list[np.ndarray], bool]:
     """RGB frames of evaluation episode ``number`` (as ``evaluate`` runs it), and its success."""
+    offscreen_gl("rgb_array")  # any MuJoCo environment, not only nnpolicy's own tasks
 
     def make(extra: dict[str, int]):  # type: ignore[no-untyped-def]
         return make_env(
@@ -71,7 +70,8 @@ def write_video(frames: list[np.ndarray], path: Path, fps: int = 30) -> Path:
 def write_strip(frames: list[np.ndarray], path: Path, title: str, count: int = 6) -> Path:
     """A row of ``count`` evenly spaced frames, as a PNG."""
     picks = np.linspace(0, len(frames) - 1, count).round().astype(int)
-    figure, axes = plt.subplots(1, count, figsize=(1.8 * count, 2.1))
+    figure = Figure(figsize=(1.8 * count, 2.1))
+    axes = figure.subplots(1, count)
     for axis, pick in zip(np.atleast_1d(axes), picks, strict=True):
         axis.imshow(frames[pick])
         axis.set_title(f"step {pick}", fontsize=7)
@@ -80,5 +80,4 @@ def write_strip(frames: list[np.ndarray], path: Path, title: str, count: int = 6
     figure.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=90)
-    plt.close(figure)
     return path

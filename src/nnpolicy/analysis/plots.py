@@ -4,13 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from nnpolicy.errors import NNPolicyError  # noqa: E402
-from nnpolicy.experiments.run_folder import read_metrics, read_spec  # noqa: E402
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.run_folder import read_metrics, read_spec
 
 
 def run_label(folder: Path) -> str:
@@ -22,7 +19,8 @@ def run_label(folder: Path) -> str:
 
 def plot_success(folders: list[Path], out: Path, title: str | None = None) -> Path:
     """Evaluation success rate against iterations, one line per run folder; writes ``out``."""
-    figure, axes = plt.subplots(figsize=(6.4, 4.0))
+    figure = Figure(figsize=(6.4, 4.0))
+    axes = figure.subplots()
     for folder in folders:
         rows = read_metrics(folder)
         if not rows:
@@ -44,5 +42,4 @@ def plot_success(folders: list[Path], out: Path, title: str | None = None) -> Pa
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=120)
-    plt.close(figure)
     return out

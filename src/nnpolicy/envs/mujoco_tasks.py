@@ -14,6 +14,9 @@ from gymnasium.envs.mujoco.half_cheetah_v5 import HalfCheetahEnv
 from gymnasium.envs.mujoco.reacher_v5 import ReacherEnv
 
 from nnpolicy.envs.actions import checked_action
+from nnpolicy.envs.mujoco_hooks import offscreen_gl, route_warnings
+
+route_warnings()  # before the first model compiles: no MUJOCO_LOG.TXT, no deprecation noise
 
 REACHER_SUCCESS_DISTANCE = 0.04
 HALF_CHEETAH_SUCCESS_X = 5.0
@@ -58,6 +61,7 @@ class SparseReacherEnv(ReacherEnv):
     """
 
     def __init__(self, sparse: bool = True, **kwargs: Any) -> None:
+        offscreen_gl(kwargs.get("render_mode"))
         super().__init__(**kwargs)
         self.sparse = sparse
 
@@ -130,6 +134,7 @@ class SparseHalfCheetahEnv(HalfCheetahEnv):
     """
 
     def __init__(self, sparse: bool = True, **kwargs: Any) -> None:
+        offscreen_gl(kwargs.get("render_mode"))
         super().__init__(**kwargs)
         self.sparse = sparse
 

@@ -1,0 +1,1 @@
+"""Rolling out episodes: environment makers, batched simulators and the episode loop."""
