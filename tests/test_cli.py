@@ -1,7 +1,5 @@
 import json
 
-import pytest
-
 from nnpolicy.cli import main
 
 TINY = ["--env", "nnpolicy/PointMass-v0", "--train-episodes", "20", "--eval-episodes", "20"]

@@ -50,7 +50,7 @@ from nnpolicy.files import (
 )
 from nnpolicy.policies import METRIC_COLUMNS, POLICY_CLASSES, NNConfig, NNPolicy
 from nnpolicy.policies.config import POLICY_KINDS
-from nnpolicy.policies.storage import META_FILE, read_meta
+from nnpolicy.policies.storage import META_FILE, read_meta, remove_unreferenced
 from nnpolicy.validation import COUNT, Field, check_fields
 
 CONFIG_FILE = "config.json"
@@ -308,6 +308,7 @@ def _reopen(folder: Path, spec: RunSpec) -> Run:
             )
         # Everything read is sound: from here on the folder may change.
         remove_partials(folder)
+        remove_unreferenced(folder / CHECKPOINT, read_meta(folder / CHECKPOINT))
         written = (folder / METRICS_JSONL).read_text()
         if written != _jsonl(rows) or not (folder / METRICS_CSV).is_file():
             write_metrics(folder, rows)

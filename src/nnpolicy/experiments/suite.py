@@ -15,6 +15,7 @@ from typing import Any
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NNConfig
+from nnpolicy.validation import COUNT, POSITIVE, Field, field_problems
 
 EXPERIMENTS = ("fig2", "fig3", "fig4", "table1")
 STICKY_LEVELS = (0.0, 0.05, 0.25, 0.5)
@@ -45,6 +46,27 @@ class Scale:
     fig4_iterations: dict[str, int] = field(default_factory=dict)
     sticky_episodes: int = 100
 
+    def __post_init__(self) -> None:
+        problems = field_problems(
+            {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}, SCALE_FIELDS
+        )
+        for name in ("iterations", "ppo_steps", "fig4_iterations"):
+            for key, value in getattr(self, name).items():
+                problem = POSITIVE.problem(value)
+                if problem is not None:
+                    problems.append(f"{name}[{key!r}] {problem}")
+        for key, values in self.taus.items():
+            if not isinstance(values, tuple) or not values:
+                problems.append(f"taus[{key!r}] must be a non-empty list of numbers")
+                continue
+            problems += [
+                f"taus[{key!r}] {problem}"
+                for problem in (Field("float").problem(v) for v in values)
+                if problem is not None
+            ]
+        if problems:
+            raise NNPolicyError("sweep scale: " + "; ".join(problems))
+
 
 def scale_from_json(path: Path) -> Scale:
     """A custom sweep size from a JSON object with ``Scale``'s fields (missing ones: QUICK's)."""
@@ -59,13 +81,34 @@ def scale_from_json(path: Path) -> Scale:
             f"{path} must be a JSON object with the fields {', '.join(sorted(known))}"
             + (f"; unknown: {', '.join(extra)}" if extra else "")
         )
-    if "taus" in data:
-        data["taus"] = {task: tuple(values) for task, values in data["taus"].items()}
+    if isinstance(data.get("taus"), dict):
+        data["taus"] = {
+            task: tuple(values) if isinstance(values, list) else values
+            for task, values in data["taus"].items()
+        }
     merged = {**{f.name: getattr(QUICK, f.name) for f in dataclasses.fields(Scale)}, **data}
+    if not isinstance(merged["iterations"], dict):
+        raise NNPolicyError(f"{path}: iterations must be an object of task: iterations")
     missing = sorted(set(FIG2_TASKS) - set(merged["iterations"]))
     if missing:
         raise NNPolicyError(f"{path}: iterations lacks {', '.join(missing)}")
-    return Scale(**merged)
+    try:
+        return Scale(**merged)
+    except NNPolicyError as error:
+        raise NNPolicyError(f"{path}: {error}") from None
+
+
+SCALE_FIELDS = {
+    "seeds": Field("int", minimum=1, maximum=1000),
+    "iterations": Field("dict"),
+    "train_episodes": COUNT,
+    "eval_episodes": COUNT,
+    "capped_buffer": POSITIVE,
+    "ppo_steps": Field("dict"),
+    "taus": Field("dict"),
+    "fig4_iterations": Field("dict"),
+    "sticky_episodes": POSITIVE,
+}
 
 
 FULL = Scale(

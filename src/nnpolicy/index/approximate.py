@@ -52,6 +52,7 @@ class IVFIndex(FaissIndex):
         sample = np.random.default_rng(seed).choice(len(keys), sample_size, replace=False)
         index._index.cp.seed = seed
         index._index.cp.niter = 10
+        index._index.cp.min_points_per_centroid = 1  # small buffers: one cell, no warning
         index._index.train(keys[np.sort(sample)])
         index.add(keys)
         return index

@@ -102,7 +102,10 @@ def save_policy(policy: NNPolicy, folder: Path) -> Path:
     remove_partials(folder)
     arrays = policy.buffer.state()
     buffer_file, buffer_sha = _write_data_file(
-        folder, "buffer", ".npz", lambda handle: np.savez(handle, **arrays)  # type: ignore[arg-type]
+        folder,
+        "buffer",
+        ".npz",
+        lambda handle: np.savez(handle, **arrays),  # type: ignore[arg-type]
     )
     numbers, blob = index_state(policy.index)
     index = {**numbers}
@@ -128,12 +131,21 @@ def save_policy(policy: NNPolicy, folder: Path) -> Path:
         "index_state": index,
     }
     write_json_atomic(folder / META_FILE, meta)
-    keep = {buffer_file, index.get("file")}
-    for old in [*folder.glob("buffer-*.npz"), *folder.glob("index-*.faiss")]:
+    remove_unreferenced(folder, meta)
+    return folder
+
+
+def remove_unreferenced(folder: Path, meta: dict[str, Any]) -> None:
+    """Remove the data files and partial writes of ``folder`` that ``meta`` does not name."""
+    keep = {arrays_file(meta), meta.get("index_state", {}).get("file")}
+    remove_partials(folder)
+    for old in [
+        *folder.glob("buffer-*.npz"),
+        *folder.glob("index-*.faiss"),
+        *folder.glob(LEGACY_ARRAYS_FILE),
+    ]:
         if old.name not in keep:
             remove(old)
-    remove(folder / LEGACY_ARRAYS_FILE)
-    return folder
 
 
 def index_state(index: Any) -> tuple[dict[str, Any], bytes | None]:
