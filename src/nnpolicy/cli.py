@@ -187,17 +187,10 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     console.print(table)
 
 
-PLOT_SUFFIXES = (".png", ".pdf", ".svg")
-
-
 def cmd_plot(args: argparse.Namespace) -> None:
     """Plot evaluation success against iterations."""
     from nnpolicy.analysis.plots import plot_success
 
-    if Path(args.out).suffix.lower() not in PLOT_SUFFIXES:
-        raise NNPolicyError(
-            f"--out must end in one of {', '.join(PLOT_SUFFIXES)}, got {args.out!r}"
-        )
     out = plot_success([Path(run) for run in args.runs], Path(args.out), args.title)
     console.print(f"wrote {out}")
 

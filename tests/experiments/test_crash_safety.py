@@ -202,3 +202,30 @@ def test_kill_9_at_random_moments_then_resume_equal(
     assert process.wait(timeout=120) == 0, process.stderr.read().decode()
     assert_same(outcome(folder), reference)
     assert_clean(folder)
+
+
+def test_a_second_writer_is_refused_and_the_first_finishes_intact(tmp_path, capsys):
+    from nnpolicy.cli import main
+    from nnpolicy.files import is_locked
+
+    run = ("nn1", 60, 10)
+    whole = tmp_path / "whole"
+    process = start(*run, whole)
+    assert process.wait(timeout=120) == 0, process.stderr.read().decode()
+    reference = outcome(whole)
+
+    folder = tmp_path / "live"
+    process = start(*run, folder)
+    deadline = time.monotonic() + 60
+    while not is_locked(folder):
+        assert process.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    flags = ["--env", POINT, "--iterations", "10", "--out", str(folder)]
+    for command in (["train", *flags, "--resume"], ["train", *flags, "--force"]):
+        assert main(command) == 2
+        assert f"in use by process {process.pid}" in capsys.readouterr().err
+    assert main(["evaluate", str(folder)]) == 2
+    assert "in use by process" in capsys.readouterr().err
+    assert process.wait(timeout=120) == 0, process.stderr.read().decode()
+    assert_same(outcome(folder), reference)
+    assert_clean(folder)

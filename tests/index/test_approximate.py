@@ -54,3 +54,55 @@ def test_removing_the_oldest_keys_renumbers_the_rest_in_every_backend():
         assert len(index) == 24_000, kind
         _, rows = index.search(keys[[6_000, 19_999, 29_999]])
         assert rows.tolist() == [0, 13_999, 23_999], kind
+
+
+def two_clusters(count=2_000, dim=8, seed=0):
+    rng = np.random.default_rng(seed)
+    old = rng.standard_normal((count, dim)) * 0.1 - 5.0
+    new = rng.standard_normal((count, dim)) * 0.1 + 5.0
+    return old, new
+
+
+def test_after_evicting_a_cluster_a_query_where_it_was_gets_a_real_row():
+    old, new = two_clusters()
+    index = IVFIndex.from_keys(np.concatenate([old, new]), nprobe=1)
+    index.remove_first(len(old))
+    distances, rows = index.search(old[:50])  # its only probed cell is now empty
+    assert rows.min() >= 0 and rows.max() < len(new)
+    exact = ((old[:50, None, :] - new[None, :, :]) ** 2).sum(axis=2).argmin(axis=1)
+    np.testing.assert_allclose(distances, ((old[:50] - new[rows]) ** 2).sum(axis=1), rtol=1e-2)
+    assert np.array_equal(rows, exact)
+
+
+def test_the_automatic_index_retrains_once_half_its_training_keys_are_gone():
+    old, new = two_clusters()
+    index = AutoIndex(8, switch_at=1_000)
+    index.add(old)
+    assert index.describe()["trained_on"] == len(old)
+    index.add(new)
+    index.remove_first(999)
+    assert index.describe()["trained_on"] == len(old)
+    index.remove_first(1)  # now half of the keys it was trained on are gone
+    assert index.describe()["trained_on"] == 3_000
+    assert index.search(old[1_500:1_510])[1].min() >= 0
+
+
+def test_a_saved_inverted_file_answers_as_the_live_one():
+    old, new = two_clusters()
+    live = AutoIndex(8, switch_at=1_000)
+    live.add(np.concatenate([old, new]))
+    live.remove_first(500)
+    numbers, data = live.state()
+    restored = AutoIndex(8, switch_at=1_000)
+    restored.restore(numbers, data, np.concatenate([old, new])[500:])
+    queries = np.random.default_rng(1).uniform(-6, 6, (300, 8))
+    assert np.array_equal(live.search(queries)[1], restored.search(queries)[1])
+    live.remove_first(700)
+    restored.remove_first(700)
+    assert np.array_equal(live.search(queries)[1], restored.search(queries)[1])
+    try:
+        AutoIndex(8).restore(numbers, data, new)  # other keys than it holds
+    except ValueError as error:
+        assert "keys" in str(error)
+    else:
+        raise AssertionError("restoring onto other keys was accepted")

@@ -17,11 +17,19 @@ def run_label(folder: Path) -> str:
     return f"{task} {spec.policy.upper()} seed {spec.config.seed}"
 
 
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
 def plot_success(folders: list[Path], out: Path, title: str | None = None) -> Path:
     """Evaluation success rate against iterations, one line per run folder; writes ``out``."""
+    if out.suffix.lower() not in PLOT_SUFFIXES:
+        raise NNPolicyError(
+            f"--out must end in one of {', '.join(PLOT_SUFFIXES)}, got {out.name!r}"
+        )
     figure = Figure(figsize=(6.4, 4.0))
     axes = figure.subplots()
     for folder in folders:
+        read_spec(folder)  # a clear error for a folder that is not a run
         rows = read_metrics(folder)
         if not rows:
             raise NNPolicyError(f"{folder} has no finished iteration to plot")

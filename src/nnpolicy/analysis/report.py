@@ -558,14 +558,13 @@ def rebuild(root: Path, frames: bool = True) -> Path:
     """
     from nnpolicy.files import locked
 
-    if not (root / "plan.json").is_file():
-        raise NNPolicyError(f"{root} is not a sweep folder: it has no plan.json")
+    _finished_requests(root)  # refused before the lock, which would add a file
     with locked(root):
         return write_report(root, frames)
 
 
-def write_report(root: Path, frames: bool = True) -> Path:
-    """``rebuild`` for a caller that already holds the sweep's lock."""
+def _finished_requests(root: Path) -> list[RunRequest]:
+    """The sweep's requests, or a clear error when it has none finished."""
     from nnpolicy.experiments.backends import read_plan
 
     requests = read_plan(root / "plan.json")
@@ -575,6 +574,12 @@ def write_report(root: Path, frames: bool = True) -> Path:
             f"{root} holds no finished run, so there is nothing to report; the report there "
             "is left as it is"
         )
+    return requests
+
+
+def write_report(root: Path, frames: bool = True) -> Path:
+    """``rebuild`` for a caller that already holds the sweep's lock."""
+    requests = _finished_requests(root)
     meta_path = root / "sweep.json"
     try:
         meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}

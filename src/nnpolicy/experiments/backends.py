@@ -27,6 +27,7 @@ from nnpolicy.experiments.run_folder import (
 from nnpolicy.experiments.suite import RunRequest
 from nnpolicy.files import write_json_atomic, write_text_atomic
 from nnpolicy.policies import NNPolicy
+from nnpolicy.validation import Field, check_value
 
 BACKENDS = ("local", "ray")
 STICKY_FILE = "sticky.json"
@@ -95,6 +96,13 @@ def execute(request: RunRequest, folder: str) -> str:
     return request.name
 
 
+def check_workers(workers: int, backend: str) -> None:
+    """Refuse a backend or a worker count that cannot run a sweep."""
+    if backend not in BACKENDS:
+        raise NNPolicyError(f"unknown backend {backend!r}; choose local or ray")
+    check_value(workers, Field("int", minimum=1, maximum=1024), "--workers")
+
+
 def run_requests(
     requests: Sequence[RunRequest],
     runs_root: Path,
@@ -106,10 +114,7 @@ def run_requests(
     on_done: Callable[[RunRequest], None] | None = None,
 ) -> None:
     """Run every request not yet done, ``workers`` at a time."""
-    if backend not in BACKENDS:
-        raise NNPolicyError(f"unknown backend {backend!r}; choose local or ray")
-    if workers < 1:
-        raise NNPolicyError(f"--workers must be >= 1, got {workers}")
+    check_workers(workers, backend)
     pending = []
     for request in requests:
         if is_done(request, runs_root / request.name):

@@ -9,7 +9,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.experiments.backends import is_done, request_record, run_requests, write_plan
+from nnpolicy.experiments.backends import (
+    check_workers,
+    is_done,
+    request_record,
+    run_requests,
+    write_plan,
+)
 from nnpolicy.experiments.run_folder import (
     METRICS_JSONL,
     check_out,
@@ -72,6 +78,7 @@ def reproduce(
         if seeds < 1:
             raise NNPolicyError(f"--seeds must be >= 1, got {seeds}")
         chosen = dataclasses.replace(chosen, seeds=seeds)
+    check_workers(workers, backend)
     if not only:
         raise NNPolicyError(f"no experiment chosen; --only takes some of {', '.join(EXPERIMENTS)}")
     requests = paper_suite(chosen, only)
