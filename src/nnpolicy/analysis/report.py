@@ -32,7 +32,7 @@ from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.backends import STICKY_FILE, is_done
 from nnpolicy.experiments.parametric import read_result
 from nnpolicy.experiments.run_folder import read_metrics
-from nnpolicy.experiments.suite import STICKY_LEVELS, RunRequest
+from nnpolicy.experiments.suite import FIG2_TASKS, STICKY_LEVELS, RunRequest
 from nnpolicy.validation import Field, check_fields
 
 PACKAGES = (
@@ -536,7 +536,7 @@ def _version(package: str) -> str:
         return "not installed"
 
 
-ORDER = ("Reacher", "HalfCheetah", "CartpoleSwingup", "DoublePendulum", "MountainCar")
+ORDER = tuple(task.removeprefix("Sparse") for task in FIG2_TASKS)
 
 
 def _task_order(task: str) -> int:

@@ -115,6 +115,10 @@ TASKS: tuple[TaskSpec, ...] = (
 )
 
 
+TASKS_BY_NAME: dict[str, TaskSpec] = {task.name: task for task in TASKS}
+"""Each task by its name (the id without namespace and version), e.g. ``SparseReacher``."""
+
+
 def register_tasks() -> None:
     """Register every task with Gymnasium (idempotent)."""
     for task in TASKS:

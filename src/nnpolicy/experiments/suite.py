@@ -13,19 +13,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from nnpolicy.envs.registry import TASKS, TASKS_BY_NAME
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NNConfig
 from nnpolicy.validation import COUNT, POSITIVE, Field, field_problems
 
 EXPERIMENTS = ("fig2", "fig3", "fig4", "table1")
 STICKY_LEVELS = (0.0, 0.05, 0.25, 0.5)
-FIG2_TASKS = (
-    "SparseReacher",
-    "SparseHalfCheetah",
-    "SparseCartpoleSwingup",
-    "SparseDoublePendulum",
-    "SparseMountainCar",
-)
+FIG2_TASKS = tuple(task.name for task in TASKS if task.paper_task)
+"""The paper's five sparse tasks, in the order the registry (and every report) lists them."""
 
 
 @dataclass(frozen=True)
@@ -173,21 +169,10 @@ class RunRequest:
         """Rough environment steps the run takes, to weigh the progress estimate."""
         if self.policy == "ppo":
             return 3.0 * self.ppo_steps  # learning costs more than collecting
-        horizon = HORIZONS.get(self.task, 500)
+        spec = TASKS_BY_NAME.get(self.task)
+        horizon = spec.max_episode_steps if spec is not None else 500
         episodes = self.config.train_episodes + self.config.eval_episodes
         return float(self.iterations * episodes * horizon)
-
-
-HORIZONS = {
-    "SparseReacher": 50,
-    "DenseReacher": 50,
-    "SparseHalfCheetah": 1000,
-    "DenseHalfCheetah": 1000,
-    "SparseCartpoleSwingup": 500,
-    "SparseDoublePendulum": 500,
-    "SparseMountainCar": 500,
-    "PointMass": 30,
-}
 
 
 def _nn(scale: Scale, seed: int, **overrides: Any) -> NNConfig:
