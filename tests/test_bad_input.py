@@ -315,6 +315,37 @@ CLI_CASES = [
         edit_json("run/config.json", set_config("noise_sigma", math.inf)),
         "noise_sigma must be a finite",
     ),
+    # resuming with settings that contradict the stored run (seed 1, nn2 on PointMass)
+    (
+        "resume other seed",
+        ["train", "--env", POINT, "--out", "run", "--resume", "--seed", "3"],
+        None,
+        "seed 1 (asked: 3)",
+    ),
+    (
+        "resume other policy",
+        ["train", "--env", POINT, "--out", "run", "--resume", "--policy", "nn1"],
+        None,
+        "policy 'nn2' (asked: 'nn1')",
+    ),
+    (
+        "resume other env",
+        ["train", "--env", "nnpolicy/SparseReacher-v0", "--out", "run", "--resume"],
+        None,
+        "env_id 'nnpolicy/PointMass-v0'",
+    ),
+    (
+        "resume other config flags",
+        ["train", "--env", POINT, "--out", "run", "--resume", "--noise", "none"],
+        None,
+        "noise 'ou' (asked: 'none')",
+    ),
+    (
+        "resume other env kwargs",
+        [*RESUME[:-1], "--env-kwargs", '{"goal_radius": 0.2}', "--resume"],
+        None,
+        "env_kwargs {} (asked:",
+    ),
     ("metrics line", RESUME, write("run/metrics.jsonl", "{oops\n"), "not valid JSON"),
     ("metrics emptied", RESUME, write("run/metrics.jsonl", ""), "metrics are damaged"),
     (

@@ -159,3 +159,41 @@ def test_error_messages_keep_their_brackets(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(parametric, "require_baselines", missing)
     assert main(["reproduce", "--out", str(tmp_path / "x"), "--only", "fig3"]) == 2
     assert "nnpolicy[baselines]" in capsys.readouterr().err
+
+
+def test_version_and_a_real_description(capsys):
+    from nnpolicy import __version__
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"nnpolicy {__version__}"
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "parses, calls the library" not in out
+    assert "NN-1 replays the stored successful" in " ".join(out.split())
+
+
+def test_every_train_flag_shows_its_meaning_and_default_from_the_config(capsys):
+    import dataclasses
+
+    from nnpolicy.policies import NNConfig
+    from nnpolicy.policies.config import field_docs
+
+    assert main(["train", "--help"]) == 0
+    out = "".join(capsys.readouterr().out.split())  # argparse wraps lines, even at hyphens
+    docs = field_docs(NNConfig)
+    for field in dataclasses.fields(NNConfig):
+        flag = "--" + field.name.replace("_", "-")
+        shown = "unset" if field.default is None else field.default
+        expected = f"{docs[field.name].rstrip('.')} (default: {shown})"
+        assert flag in out and "".join(expected.split()) in out, flag
+    for flag in ("--policy", "--iterations", "--env-kwargs", "--resume", "--force"):
+        assert flag in out
+    assert "{auto,gymnasium}" in out and "{ou,gaussian,none}" in out
+
+
+def test_resume_accepts_flags_that_agree_with_the_stored_run(tmp_path):
+    run = tmp_path / "run"
+    assert main(["train", *TINY, "--iterations", "1", "--seed", "3", "--out", str(run)]) == 0
+    again = ["train", *TINY, "--seed", "3", "--policy", "nn1", "--iterations", "2"]
+    assert main([*again, "--out", str(run), "--resume"]) == 0
+    assert len(read_rows(run)) == 2

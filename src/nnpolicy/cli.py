@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from rich.console import Console
 from rich.markup import escape
@@ -39,28 +40,6 @@ def cmd_envs(args: argparse.Namespace) -> None:
                 task.success,
             )
     console.print(table)
-
-
-def _config_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from nnpolicy.policies import NNConfig
-
-    return NNConfig(
-        threshold=args.threshold,
-        train_episodes=args.train_episodes,
-        eval_episodes=args.eval_episodes,
-        noise=args.noise,
-        noise_sigma=args.noise_sigma,
-        ou_theta=args.ou_theta,
-        ou_dt=args.ou_dt,
-        history=args.history,
-        buffer_size=args.buffer_size,
-        batch_episodes=args.batch_episodes,
-        seed=args.seed,
-        index=args.index,
-        action_repeat=args.action_repeat,
-        max_episode_steps=args.max_episode_steps,
-        simulator=args.simulator,
-    )
 
 
 def _env_kwargs(text: str | None) -> dict[str, object]:
@@ -96,16 +75,17 @@ def _folder(text: str, flag: str) -> Path:
 def cmd_train(args: argparse.Namespace) -> None:
     """Train an NN policy into a run folder."""
     from nnpolicy.experiments.run_folder import RunSpec, continue_training, open_run
+    from nnpolicy.policies import NNConfig
 
     folder = _folder(args.out, "--out")
+    given = {name: getattr(args, name) for name in args.defaults if hasattr(args, name)}
+    values = {**args.defaults, **given}
+    config = NNConfig(**{field.name: values[field.name] for field in dataclasses.fields(NNConfig)})
     spec = RunSpec(
-        args.env,
-        args.policy,
-        _config_from_args(args),
-        args.iterations,
-        _env_kwargs(args.env_kwargs),
+        args.env, values["policy"], config, values["iterations"], _env_kwargs(values["env_kwargs"])
     )
-    with open_run(folder, spec, resume=args.resume, force=args.force) as run:
+    explicit = {"env_id", *given} - {"iterations"}  # --env is required, so always explicit
+    with open_run(folder, spec, resume=args.resume, force=args.force, explicit=explicit) as run:
         spec, policy = run.spec, run.policy
         remaining = max(0, spec.iterations - policy.iterations_done)
         per_iteration = spec.config.train_episodes + spec.config.eval_episodes
@@ -297,66 +277,148 @@ def cmd_video(args: argparse.Namespace) -> None:
     )
 
 
+DESCRIPTION = """\
+Nearest-neighbour policies for continuous control: NN-1 replays the stored successful
+episode whose initial state is nearest to the new one, NN-2 takes at every step the action of
+the nearest stored state history. Train them on any Gymnasium task with a continuous action
+space (the paper's five sparse tasks are built in), evaluate and plot the runs, and reproduce
+the paper's experiments.
+"""
+
+EPILOG = """\
+examples:
+  nnpolicy envs
+  nnpolicy train --env nnpolicy/SparseReacher-v0 --policy nn1 --iterations 30 --out runs/r1
+  nnpolicy evaluate runs/r1 --sticky 0 0.05 0.25 0.5
+  nnpolicy reproduce --out runs/paper --quick
+
+Every error is one line on stderr, with exit code 2. `nnpolicy COMMAND --help` lists a
+command's flags with their defaults.
+"""
+
+
+def _flag(
+    parser: argparse.ArgumentParser,
+    defaults: dict[str, Any],
+    name: str,
+    default: Any,
+    help: str,
+    **kwargs: Any,
+) -> None:
+    """A flag whose absence stays visible after parsing: its default is applied afterwards.
+
+    ``--resume`` refuses a flag given on purpose that contradicts the stored run, so the parser
+    must tell a flag left out from one given with its default value.
+    """
+    dest = name.replace("-", "_")
+    defaults[dest] = default
+    shown = "unset" if default is None else default
+    text = f"{help.rstrip('.')} (default: {shown})".replace("%", "%%")
+    if "metavar" not in kwargs and kwargs.get("choices") is None:
+        kwargs["metavar"] = {int: "N", float: "X"}.get(kwargs.get("type", str), "TEXT")
+    parser.add_argument(f"--{name}", dest=dest, default=argparse.SUPPRESS, help=text, **kwargs)
+
+
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """Defaults in the help of every optional flag that has one; required flags say so."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.required or action.default is None:
+            return action.help
+        return super()._get_help_string(action)
+
+
 def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    from nnpolicy.index import INDEX_KINDS
-    from nnpolicy.policies.config import NOISE_KINDS, POLICY_KINDS
+    from nnpolicy.policies.config import CONFIG_FIELDS, POLICY_KINDS, NNConfig, field_docs
 
     train = sub.add_parser(
         "train",
         help="train NN-1 or NN-2 into a run folder",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Train NN-1 or NN-2 into a run folder: each iteration collects training "
+        "episodes (noise on, buffer growing), then evaluates (noise off, buffer frozen), then "
+        "appends its metrics and checkpoints the policy.",
+        formatter_class=_Help,
     )
-    train.add_argument("--env", required=True, help="Gymnasium id, e.g. nnpolicy/SparseReacher-v0")
-    train.add_argument("--policy", choices=POLICY_KINDS, default="nn1")
-    train.add_argument("--iterations", type=int, default=20, help="iterations in all")
-    train.add_argument("--seed", type=int, default=0)
-    train.add_argument("--out", required=True, help="run folder")
-    train.add_argument("--threshold", type=float, default=1.0, help="tau")
-    train.add_argument("--train-episodes", type=int, default=100)
-    train.add_argument("--eval-episodes", type=int, default=100)
-    train.add_argument("--noise", choices=NOISE_KINDS, default="ou")
-    train.add_argument("--noise-sigma", type=float, default=0.2)
-    train.add_argument("--ou-theta", type=float, default=0.15, help="OU mean reversion")
-    train.add_argument("--ou-dt", type=float, default=0.01, help="OU time step")
-    train.add_argument("--history", type=int, default=4, help="NN-2 state history length")
+    defaults: dict[str, Any] = {}
     train.add_argument(
-        "--buffer-size",
+        "--env",
+        required=True,
+        help="Gymnasium id of the task (required), e.g. nnpolicy/SparseReacher-v0 (any id with "
+        "a Box action space)",
+    )
+    train.add_argument(
+        "--out", required=True, help="Run folder to create, or to continue (required)"
+    )
+    _flag(
+        train,
+        defaults,
+        "policy",
+        "nn1",
+        "NN-1 (nn1): replay the stored episode with the nearest initial state; NN-2 (nn2): every "
+        "step, the action of the nearest stored state history",
+        choices=POLICY_KINDS,
+    )
+    _flag(
+        train,
+        defaults,
+        "iterations",
+        20,
+        "Iterations in all (with --resume, the new target when it is higher)",
         type=int,
-        default=None,
-        help="cap (NN-1: episodes, NN-2: tuples); oldest episodes leave first",
     )
-    train.add_argument("--batch-episodes", type=int, default=10, help="episodes run together")
-    train.add_argument("--action-repeat", type=int, default=1)
-    train.add_argument("--max-episode-steps", type=int, default=None, help="override the horizon")
+    docs = field_docs(NNConfig)
+    types = {"int": int, "float": float, "str": str}
+    for field in dataclasses.fields(NNConfig):
+        rule = CONFIG_FIELDS[field.name]
+        _flag(
+            train,
+            defaults,
+            field.name.replace("_", "-"),
+            field.default,
+            docs.get(field.name, field.name.replace("_", " ")),
+            type=types[rule.kind],
+            choices=rule.choices,
+        )
+    _flag(
+        train,
+        defaults,
+        "env-kwargs",
+        None,
+        "A JSON object of keyword arguments for gymnasium.make, e.g. '{\"sparse\": false}'",
+    )
     train.add_argument(
-        "--index",
-        choices=INDEX_KINDS,
-        default="auto",
-        help="auto: exact below 10,000 keys, IVF above",
+        "--resume",
+        action="store_true",
+        help="Continue the run in --out with its stored settings; a flag given here that "
+        "contradicts them is refused",
     )
     train.add_argument(
-        "--simulator",
-        choices=("auto", "gymnasium"),
-        default="auto",
-        help="auto: MuJoCo's own batch on the MuJoCo tasks (same episodes, faster)",
+        "--force", action="store_true", help="Replace the run that --out holds, from scratch"
     )
-    train.add_argument("--env-kwargs", default=None, help="JSON object passed to gymnasium.make")
-    train.add_argument("--resume", action="store_true", help="continue the run in --out")
-    train.add_argument("--force", action="store_true", help="replace what --out holds")
-    train.set_defaults(func=cmd_train)
+    train.set_defaults(func=cmd_train, defaults=defaults)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = _Parser(prog="nnpolicy", description=__doc__)
+    parser = _Parser(
+        prog="nnpolicy",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
-    envs = sub.add_parser("envs", help="list the tasks")
+    envs = sub.add_parser("envs", help="list the tasks", formatter_class=_Help)
     envs.add_argument("--all", action="store_true", help="also the dense variants and PointMass")
     envs.set_defaults(func=cmd_envs)
     _add_train_parser(sub)
-    evaluate = sub.add_parser("evaluate", help="evaluate a run's saved policy")
+    evaluate = sub.add_parser(
+        "evaluate", help="evaluate a run's saved policy", formatter_class=_Help
+    )
     evaluate.add_argument("run", help="run folder")
-    evaluate.add_argument("--episodes", type=int, default=100)
+    evaluate.add_argument(
+        "--episodes", type=int, default=100, help="evaluation episodes per sticky level"
+    )
     evaluate.add_argument(
         "--sticky",
         type=float,
@@ -365,15 +427,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="chances of repeating the previous action, e.g. 0 0.05 0.25 0.5",
     )
     evaluate.set_defaults(func=cmd_evaluate)
-    plot = sub.add_parser("plot", help="plot evaluation success against iterations")
+    plot = sub.add_parser(
+        "plot", help="plot evaluation success against iterations", formatter_class=_Help
+    )
     plot.add_argument("runs", nargs="+", help="run folders")
     plot.add_argument("--out", default="success.png", help="PNG file to write")
-    plot.add_argument("--title", default=None)
+    plot.add_argument("--title", default=None, help="figure title")
     plot.set_defaults(func=cmd_plot)
     reproduce = sub.add_parser(
         "reproduce",
         help="run the paper's experiments and write the report",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_Help,
     )
     reproduce.add_argument("--out", required=True, help="sweep folder (runs/, figures, report)")
     reproduce.add_argument(
@@ -389,13 +453,20 @@ def build_parser() -> argparse.ArgumentParser:
         "--scale", default=None, help="JSON file with a custom sweep size (fields of Scale)"
     )
     reproduce.add_argument("--workers", type=int, default=2, help="runs at a time")
-    reproduce.add_argument("--backend", choices=("local", "ray"), default="local")
+    reproduce.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="a local process pool, or Ray (nnpolicy[ray])",
+    )
     reproduce.add_argument("--ray-address", default=None, help="join this Ray cluster")
     reproduce.add_argument(
         "--force", action="store_true", help="discard runs in --out made with other settings"
     )
     reproduce.set_defaults(func=cmd_reproduce)
-    report = sub.add_parser("report", help="rebuild a sweep's report from its files")
+    report = sub.add_parser(
+        "report", help="rebuild a sweep's report from its files", formatter_class=_Help
+    )
     report.add_argument("sweep", help="folder written by nnpolicy reproduce")
     report.add_argument(
         "--export",
@@ -408,14 +479,108 @@ def build_parser() -> argparse.ArgumentParser:
         help="keep the frame strips as drawn (no checkpoint is loaded)",
     )
     report.set_defaults(func=cmd_report)
-    video = sub.add_parser("video", help="write a video of a run's final policy")
+    video = sub.add_parser(
+        "video", help="write a video of a run's final policy", formatter_class=_Help
+    )
     video.add_argument("run", help="run folder")
     video.add_argument("--out", required=True, help=".mp4 or .gif file")
-    video.add_argument("--episodes", type=int, default=1)
-    video.add_argument("--fps", type=int, default=30)
+    video.add_argument(
+        "--episodes", type=int, default=1, help="evaluation episodes, one after the other"
+    )
+    video.add_argument("--fps", type=int, default=30, help="frames per second")
     video.add_argument("--size", type=int, default=240, help="frame width and height")
     video.set_defaults(func=cmd_video)
+    _add_study_parsers(sub)
     return parser
+
+
+def cmd_diagnose(args: argparse.Namespace) -> None:
+    """Diagnose a run's saved policy: what retrieval gives each evaluation episode."""
+    from nnpolicy.analysis.diagnostics import diagnose, plot_diagnosis
+    from nnpolicy.experiments.run_folder import CHECKPOINT, locked_run
+    from nnpolicy.files import write_json_atomic
+    from nnpolicy.policies import NNPolicy
+
+    folder = _folder(args.run, "the run folder")
+    out = Path(args.out) if args.out else folder / "diagnosis"
+    with locked_run(folder):
+        diagnosis = diagnose(NNPolicy.load(folder / CHECKPOINT), args.episodes)
+        out.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(out / "diagnosis.json", diagnosis.to_dict())
+        plot_diagnosis(diagnosis, out / "diagnosis.png")
+    summary = diagnosis.summary()
+    table = Table(title=f"{summary['kind'].upper()} on {summary['env_id']}")
+    for column in ("key distance", "success rate", "episodes"):
+        table.add_column(column)
+    for part in summary["success_by_key_distance_quartile"]:
+        table.add_row(
+            f"{part['from']:.3g} to {part['to']:.3g}",
+            f"{part['success_rate']:.2f}",
+            str(part["episodes"]),
+        )
+    console.print(table)
+    console.print(f"success {summary['success_rate']:.3f}; files in {out}")
+
+
+def cmd_ablate(args: argparse.Namespace) -> None:
+    """Run the ablation study and write its report."""
+    from nnpolicy.analysis.ablation_report import write_study_report
+    from nnpolicy.experiments.ablations import FULL_STUDY, QUICK_STUDY, run_study
+
+    study = QUICK_STUDY if args.quick else FULL_STUDY
+    out = _folder(args.out, "--out")
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("runs"),
+        TimeRemainingColumn(),
+        console=console,
+    ) as progress:
+        bar = progress.add_task("ablations", total=None)
+        run_study(
+            out,
+            study,
+            workers=args.workers,
+            on_plan=lambda requests: progress.update(bar, total=len(requests)),
+            on_done=lambda request: progress.advance(bar),
+        )
+    command = "nnpolicy ablate" + (" --quick" if args.quick else "") + f" --out {args.out}"
+    console.print(f"report: {write_study_report(out, study, command)}")
+
+
+def _add_study_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    diagnose = sub.add_parser(
+        "diagnose",
+        help="what retrieval gives each evaluation episode of a run's policy",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    diagnose.add_argument("run", help="run folder")
+    diagnose.add_argument("--episodes", type=int, default=200, help="evaluation episodes")
+    diagnose.add_argument(
+        "--out", default=None, help="folder for diagnosis.json and diagnosis.png (RUN/diagnosis)"
+    )
+    diagnose.set_defaults(func=cmd_diagnose)
+    ablate = sub.add_parser(
+        "ablate",
+        help="run the ablation study of the protocol's choices and write ablations.md",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    ablate.add_argument("--out", required=True, help="study folder (runs/, figures, report)")
+    ablate.add_argument("--quick", action="store_true", help="2 seeds, 3 short iterations")
+    ablate.add_argument("--workers", type=int, default=2, help="runs at a time")
+    ablate.set_defaults(func=cmd_ablate)
+
+
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("nnpolicy")
+    except metadata.PackageNotFoundError:  # run from a source tree that was never installed
+        from nnpolicy import __version__
+
+        return __version__
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -28,11 +28,12 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 import io
 import json
 import os
 import shutil
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -259,16 +260,25 @@ class Run:
         self.close()
 
 
-def open_run(folder: Path, spec: RunSpec, *, resume: bool, force: bool) -> Run:
+def open_run(
+    folder: Path,
+    spec: RunSpec,
+    *,
+    resume: bool,
+    force: bool,
+    explicit: Collection[str] = (),
+) -> Run:
     """Create a new run in ``folder`` or reopen the one there, locked until ``close``.
 
     A folder that already holds files is never touched without ``resume`` (continue it, with
     its own config; ``spec.iterations`` may raise the target) or ``force`` (start again; only
-    a run folder can be replaced).
+    a run folder can be replaced). ``explicit`` names the settings the caller chose on purpose
+    (``env_id``, ``policy``, ``env_kwargs`` or fields of ``NNConfig``): resuming a run whose
+    stored value of one of them differs from ``spec``'s is refused, not silently overridden.
     """
     check_out(folder)
     if resume and (folder / CONFIG_FILE).is_file():
-        return _reopen(folder, spec)
+        return _reopen(folder, spec, explicit)
     occupied = folder.is_dir() and any(folder.iterdir())
     if occupied and resume:
         raise NNPolicyError(f"{folder} holds files but no run to resume (no {CONFIG_FILE})")
@@ -285,7 +295,20 @@ def open_run(folder: Path, spec: RunSpec, *, resume: bool, force: bool) -> Run:
     return _create(folder, spec, replace_existing=occupied)
 
 
-def _reopen(folder: Path, spec: RunSpec) -> Run:
+def _conflicts(stored: RunSpec, asked: RunSpec, explicit: Collection[str]) -> list[str]:
+    """The settings named in ``explicit`` whose stored value differs from the asked one."""
+    conflicts = []
+    for name in ("env_id", "policy", "env_kwargs"):
+        if name in explicit and getattr(stored, name) != getattr(asked, name):
+            conflicts.append(f"{name} {getattr(stored, name)!r} (asked: {getattr(asked, name)!r})")
+    for field in dataclasses.fields(NNConfig):
+        have, want = getattr(stored.config, field.name), getattr(asked.config, field.name)
+        if field.name in explicit and have != want:
+            conflicts.append(f"{field.name} {have!r} (asked: {want!r})")
+    return conflicts
+
+
+def _reopen(folder: Path, spec: RunSpec, explicit: Collection[str] = ()) -> Run:
     lock = FolderLock(folder).acquire()
     try:
         stored = read_spec(folder)
@@ -306,6 +329,12 @@ def _reopen(folder: Path, spec: RunSpec) -> Run:
                 f"{folder / METRICS_JSONL} holds {len(rows)} rows but the checkpoint is at "
                 f"iteration {policy.iterations_done}: the metrics are damaged"
             )
+        conflicts = _conflicts(stored, spec, explicit)
+        if conflicts:
+            raise NNPolicyError(
+                f"{folder} holds a run with {', '.join(conflicts)}; --resume continues it with "
+                "its stored settings: leave out what differs, or pass --force to start again"
+            )
         # Everything read is sound: from here on the folder may change.
         remove_partials(folder)
         remove_unreferenced(folder / CHECKPOINT, read_meta(folder / CHECKPOINT))
@@ -314,9 +343,7 @@ def _reopen(folder: Path, spec: RunSpec) -> Run:
             write_metrics(folder, rows)
         target = max(stored.iterations, spec.iterations)
         if target != stored.iterations:
-            stored = RunSpec(
-                stored.env_id, stored.policy, stored.config, target, stored.env_kwargs
-            )
+            stored = RunSpec(stored.env_id, stored.policy, stored.config, target, stored.env_kwargs)
             write_json_atomic(folder / CONFIG_FILE, stored.to_dict())
     except BaseException:
         lock.release()

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import ast
 import dataclasses
+import inspect
+import textwrap
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,13 +45,15 @@ class NNConfig:
     seed: int = 0
     """Root seed: fixes every episode's start, noise and random action."""
     index: str = "auto"
-    """Nearest-neighbour backend (see ``nnpolicy.index``)."""
+    """Nearest-neighbour search: auto (exact below 10,000 keys, an inverted file above), exact,
+    ivf (the inverted file from the first key on) or bruteforce (the numpy reference)."""
     action_repeat: int = 1
     """Issue each action this many times (the paper's Cart Pole used 4)."""
     max_episode_steps: int | None = None
-    """Horizon in environment steps; None keeps the environment's registered one."""
+    """Horizon in environment steps; unset (None) keeps the environment's registered one."""
     simulator: str = "auto"
-    """auto: MuJoCo's own batch for the MuJoCo tasks (same episodes, faster); gymnasium."""
+    """auto: MuJoCo's own batch for the MuJoCo tasks (the same episodes, faster); gymnasium:
+    step every task through Gymnasium."""
 
     def __post_init__(self) -> None:
         problems = field_problems(dataclasses.asdict(self), CONFIG_FIELDS)
@@ -89,3 +94,28 @@ CONFIG_FIELDS: dict[str, Field] = {
     "simulator": Field("str", choices=SIMULATORS),
 }
 """What each field of ``NNConfig`` must be: checked on every construction, so also on load."""
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """The docstring written under each field of the dataclass ``cls``, by field name.
+
+    These attribute docstrings are the one description of each setting: the API pages show
+    them and the command line's ``--help`` is generated from them. Empty when the source of
+    ``cls`` cannot be read (a build without ``.py`` files).
+    """
+    try:
+        source = textwrap.dedent(inspect.getsource(cls))
+    except (OSError, TypeError):
+        return {}
+    body = ast.parse(source).body[0].body  # type: ignore[attr-defined]
+    docs = {}
+    for node, following in zip(body, body[1:], strict=False):
+        if (
+            isinstance(node, ast.AnnAssign)
+            and isinstance(node.target, ast.Name)
+            and isinstance(following, ast.Expr)
+            and isinstance(following.value, ast.Constant)
+            and isinstance(following.value.value, str)
+        ):
+            docs[node.target.id] = " ".join(inspect.cleandoc(following.value.value).split())
+    return docs
