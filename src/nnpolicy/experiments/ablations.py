@@ -1,0 +1,159 @@
+"""The ablation study: which protocol choices move NN-1 and NN-2 away from the paper's numbers.
+
+Each ``Ablation`` is one setting changed from the protocol's defaults on one task and policy,
+run on the same seeds as the baseline; ``nnpolicy ablate`` runs them all (finished runs are
+kept, interrupted ones resume) and writes ``ablations.md`` with intervals over seeds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.suite import RunRequest
+from nnpolicy.policies import NNConfig
+
+
+@dataclass(frozen=True)
+class Ablation:
+    """One setting changed from the defaults, on one task and policy."""
+
+    task: str
+    policy: str
+    variant: str
+    """A short name; ``default`` is the protocol as ``nnpolicy reproduce`` runs it."""
+    question: str
+    """What the comparison with the default answers."""
+    overrides: dict[str, Any] = field(default_factory=dict)
+    """``NNConfig`` fields that differ from the defaults."""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Study:
+    """The ablations and how long each is run."""
+
+    seeds: int
+    iterations: dict[tuple[str, str], int]
+    """Iterations per (task, policy): long enough for the default's curve to flatten."""
+    ablations: tuple[Ablation, ...]
+    train_episodes: int = 100
+    eval_episodes: int = 100
+
+
+def _standard(task: str, policy: str) -> list[Ablation]:
+    return [
+        Ablation(task, policy, "default", "the protocol as reproduced (OU, dt 0.01, per batch)"),
+        Ablation(task, policy, "ou-dt1", "OU with per-step theta (dt 1)", {"ou_dt": 1.0}),
+        Ablation(task, policy, "gaussian", "Gaussian noise instead of OU", {"noise": "gaussian"}),
+    ]
+
+
+ABLATIONS: tuple[Ablation, ...] = (
+    *_standard("SparseReacher", "nn1"),
+    Ablation(
+        "SparseReacher",
+        "nn1",
+        "per-episode",
+        "buffer updated after every episode, as the paper's sequential description",
+        {"batch_episodes": 1},
+    ),
+    *_standard("SparseReacher", "nn2"),
+    Ablation(
+        "SparseReacher",
+        "nn2",
+        "per-episode",
+        "buffer updated after every episode",
+        {"batch_episodes": 1},
+    ),
+    Ablation("SparseReacher", "nn2", "history1", "the current observation only", {"history": 1}),
+    Ablation("SparseReacher", "nn2", "history8", "eight observations", {"history": 8}),
+    *_standard("SparseHalfCheetah", "nn1"),
+    Ablation(
+        "SparseHalfCheetah",
+        "nn1",
+        "horizon500",
+        "VIME's 500-step horizon instead of Gymnasium's 1000",
+        {"max_episode_steps": 500},
+    ),
+)
+
+FULL_STUDY = Study(
+    seeds=5,
+    iterations={
+        ("SparseReacher", "nn1"): 60,
+        ("SparseReacher", "nn2"): 40,
+        ("SparseHalfCheetah", "nn1"): 25,
+    },
+    ablations=ABLATIONS,
+)
+QUICK_STUDY = dataclasses.replace(
+    FULL_STUDY,
+    seeds=2,
+    iterations={key: 3 for key in FULL_STUDY.iterations},
+    train_episodes=20,
+    eval_episodes=20,
+)
+
+
+def study_requests(study: Study) -> list[RunRequest]:
+    """One run per ablation and seed, longest first."""
+    requests = []
+    for ablation in study.ablations:
+        key = (ablation.task, ablation.policy)
+        if key not in study.iterations:
+            raise NNPolicyError(
+                f"the study sets no iterations for {ablation.task} {ablation.policy}"
+            )
+        for seed in range(study.seeds):
+            config = NNConfig(
+                train_episodes=study.train_episodes,
+                eval_episodes=study.eval_episodes,
+                seed=seed,
+                **ablation.overrides,
+            )
+            requests.append(
+                RunRequest(
+                    name=f"ablation/{ablation.task}/{ablation.policy}/{ablation.variant}/seed{seed}",
+                    experiment="ablation",
+                    task=ablation.task,
+                    variant=f"{ablation.policy}/{ablation.variant}",
+                    seed=seed,
+                    env_id=f"nnpolicy/{ablation.task}-v0",
+                    policy=ablation.policy,
+                    config=config,
+                    iterations=study.iterations[key],
+                    env_kwargs=dict(ablation.env_kwargs),
+                )
+            )
+    return sorted(requests, key=lambda r: -r.cost)
+
+
+def run_study(
+    out: Path,
+    study: Study,
+    *,
+    workers: int = 2,
+    on_plan: Any = None,
+    on_start: Any = None,
+    on_done: Any = None,
+) -> list[RunRequest]:
+    """Run every ablation not yet finished in ``out`` (its runs and ``plan.json``)."""
+    from nnpolicy.experiments.backends import check_workers, run_requests, write_plan
+    from nnpolicy.experiments.reproduce import check_compatible, check_sweep_out
+    from nnpolicy.files import locked
+
+    check_workers(workers, "local")
+    requests = study_requests(study)
+    check_sweep_out(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with locked(out):
+        check_compatible(out, requests, force=False)
+        write_plan(requests, out / "plan.json")
+        if on_plan is not None:
+            on_plan(requests)
+        run_requests(requests, out / "runs", workers=workers, on_start=on_start, on_done=on_done)
+    return requests

@@ -1,0 +1,47 @@
+import numpy as np
+import pytest
+
+from nnpolicy.analysis.ablation_report import flatness, write_study_report
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.ablations import FULL_STUDY, Ablation, Study, run_study, study_requests
+from nnpolicy.experiments.run_folder import read_metrics
+
+
+def test_flatness_compares_the_last_window_with_the_one_before():
+    assert flatness([0.0] * 5 + [0.5] * 5) == pytest.approx(0.5)
+    assert flatness([0.1, 0.3] * 6) == pytest.approx(0.0)
+    assert np.isnan(flatness([1.0] * 9))
+
+
+def test_every_ablation_of_the_full_study_has_a_default_on_the_same_seeds():
+    requests = study_requests(FULL_STUDY)
+    groups = {(r.task, r.policy) for r in requests}
+    for task, policy in groups:
+        variants = {r.variant for r in requests if (r.task, r.policy) == (task, policy)}
+        assert f"{policy}/default" in variants
+    assert {r.seed for r in requests} == set(range(5))
+    assert len({r.name for r in requests}) == len(requests)
+
+
+def test_a_small_study_end_to_end(tmp_path):
+    study = Study(
+        seeds=2,
+        iterations={("PointMass", "nn1"): 3},
+        ablations=(
+            Ablation("PointMass", "nn1", "default", "the defaults"),
+            Ablation("PointMass", "nn1", "gaussian", "Gaussian noise", {"noise": "gaussian"}),
+        ),
+        train_episodes=10,
+        eval_episodes=10,
+    )
+    with pytest.raises(NNPolicyError, match="no finished default run"):
+        write_study_report(tmp_path, study, "test")
+    requests = run_study(tmp_path, study, workers=1)
+    assert len(requests) == 4
+    report = write_study_report(tmp_path, study, "nnpolicy ablate --test").read_text()
+    assert "| gaussian | Gaussian noise |" in report
+    assert (tmp_path / "figures" / "ablation_PointMass_nn1.png").is_file()
+    final = np.mean(
+        [r["eval_success_rate"] for r in read_metrics(tmp_path / "runs" / requests[0].name)[-3:]]
+    )
+    assert 0.0 <= final <= 1.0
