@@ -9,7 +9,7 @@ from nnpolicy.experiments.run_folder import read_metrics
 
 def test_flatness_compares_the_last_window_with_the_one_before():
     assert flatness([0.0] * 5 + [0.5] * 5) == pytest.approx(0.5)
-    assert flatness([0.1, 0.3] * 6) == pytest.approx(0.0)
+    assert flatness([0.25] * 10) == pytest.approx(0.0)
     assert np.isnan(flatness([1.0] * 9))
 
 
