@@ -59,7 +59,9 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
         f"{study.train_episodes} training episodes then {study.eval_episodes} evaluation "
         "episodes. *Final* is the mean evaluation success of a run's last 3 iterations; the "
         "table gives the mean over seeds with a 95% bootstrap interval, and *vs default* the "
-        "mean per-seed difference from the default on the same seed. *Gain, last 5* is the "
+        "mean per-seed difference from the default on the same seed. *Best single evaluation* "
+        "is the highest of a run's per-iteration evaluations (100 episodes each), the figure a "
+        "report of the best iteration would give. *Gain, last 5* is the "
         f"mean of the last {FLAT_WINDOW} iterations minus the {FLAT_WINDOW} before: a curve "
         f"counts as flat when it is below {FLAT_GAIN} and its interval includes 0.",
         "",
@@ -82,8 +84,9 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
             "",
             f"The paper: {paper[0]:.2f} ({paper[1]})." if paper else "",
             "",
-            "| variant | what changes | final | vs default | gain, last 5 | flat |",
-            "|---|---|---|---|---|---|",
+            "| variant | what changes | final | vs default | best single evaluation | gain, last 5 "
+            "| flat |",
+            "|---|---|---|---|---|---|---|",
         ]
         base = [final_value_of(curve) for curve in curves["default"]]
         questions = {
@@ -103,9 +106,10 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
                 mean, low, high = mean_ci(gains)
                 gain_text = f"{mean:+.3f} [{low:+.3f}, {high:+.3f}]"
                 flat = "yes" if abs(mean) < FLAT_GAIN and low <= 0.0 <= high else "no"
+            best = [float(max(curve)) for curve in runs]
             lines.append(
                 f"| {variant} | {questions[variant]} | {_interval(finals)} | {difference} | "
-                f"{gain_text} | {flat} |"
+                f"{_interval(best)} | {gain_text} | {flat} |"
             )
         picture = figures / f"ablation_{task}_{policy}.png"
         _plot(curves, f"{task} {policy.upper()}", paper[0] if paper else None, picture)

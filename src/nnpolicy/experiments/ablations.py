@@ -71,7 +71,14 @@ ABLATIONS: tuple[Ablation, ...] = (
     ),
     Ablation("SparseReacher", "nn2", "history1", "the current observation only", {"history": 1}),
     Ablation("SparseReacher", "nn2", "history8", "eight observations", {"history": 8}),
-    *_standard("SparseHalfCheetah", "nn1"),
+    Ablation("SparseHalfCheetah", "nn1", "default", "the protocol as reproduced"),
+    Ablation(
+        "SparseHalfCheetah",
+        "nn1",
+        "gaussian",
+        "Gaussian noise instead of OU",
+        {"noise": "gaussian"},
+    ),
     Ablation(
         "SparseHalfCheetah",
         "nn1",
@@ -86,7 +93,7 @@ FULL_STUDY = Study(
     iterations={
         ("SparseReacher", "nn1"): 60,
         ("SparseReacher", "nn2"): 40,
-        ("SparseHalfCheetah", "nn1"): 25,
+        ("SparseHalfCheetah", "nn1"): 15,
     },
     ablations=ABLATIONS,
 )
