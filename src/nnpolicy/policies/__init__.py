@@ -1,10 +1,11 @@
 """The two nearest-neighbour policies of the paper, and what they share."""
 
-from nnpolicy.policies.base import METRIC_COLUMNS, EvaluationResult, NNPolicy
+from nnpolicy.policies.base import NNPolicy
 from nnpolicy.policies.buffer import Buffer
 from nnpolicy.policies.config import NNConfig
 from nnpolicy.policies.nn1 import NN1
 from nnpolicy.policies.nn2 import NN2, state_histories
+from nnpolicy.policies.protocol import METRIC_COLUMNS, EvaluationResult
 
 POLICY_CLASSES: dict[str, type[NNPolicy]] = {"nn1": NN1, "nn2": NN2}
 

@@ -1,15 +1,14 @@
-"""What NN-1 and NN-2 share: the buffer, its index, the protocol, and saving.
+"""What NN-1 and NN-2 share: the buffer, its index, one-step prediction and saving.
 
-Subclasses say only how keys are derived from the buffer and how actions are retrieved.
+Subclasses say only how keys are derived from the buffer and how actions are retrieved; the
+training protocol that drives any of them (iterations, evaluation, metrics) is
+``nnpolicy.policies.protocol``.
 """
 
 from __future__ import annotations
 
-import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -18,43 +17,15 @@ import numpy as np
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.index import NeighbourIndex, make_index
+from nnpolicy.policies import protocol
 from nnpolicy.policies.buffer import Buffer
 from nnpolicy.policies.config import NNConfig
-from nnpolicy.policies.noise import episode_noise
-from nnpolicy.rollout.episodes import (
-    EVALUATE,
-    EVALUATE_SAVED,
-    TRAIN,
-    Episode,
-    plan_episode,
-    run_batch,
-)
+from nnpolicy.policies.protocol import METRIC_COLUMNS, EvaluationResult
+from nnpolicy.rollout.episodes import Episode
 from nnpolicy.rollout.make import horizon, make_env, make_simulator
 from nnpolicy.rollout.simulators import BatchSimulator
-from nnpolicy.validation import COUNT, POSITIVE, PROBABILITY, check_value
 
-METRIC_COLUMNS = (
-    "iteration",
-    "eval_success_rate",
-    "eval_return_mean",
-    "buffer_size",
-    "action_norm_mean",
-    "env_steps",
-    "wall_time_s",
-    "train_success_rate",
-    "buffer_episodes",
-)
-
-
-@dataclass(frozen=True)
-class EvaluationResult:
-    """Outcome of a set of evaluation episodes (noise off, buffer frozen)."""
-
-    success_rate: float
-    return_mean: float
-    action_norm_mean: float
-    episodes: int
-    steps: int
+__all__ = ["METRIC_COLUMNS", "EvaluationResult", "NNPolicy"]
 
 
 class NNPolicy(ABC):
@@ -131,12 +102,7 @@ class NNPolicy(ABC):
             self._default_simulator = make_simulator(envs, self.config.simulator)
         return self._default_simulator
 
-    # ----- the protocol -------------------------------------------------------------------
-    def _noise_fn(self, explore: bool) -> Callable[[np.random.Generator, int, int], np.ndarray]:
-        c = self.config
-        kind = c.noise if explore else "none"
-        return partial(episode_noise, kind, sigma=c.noise_sigma, theta=c.ou_theta, dt=c.ou_dt)
-
+    # ----- the protocol (nnpolicy.policies.protocol) ---------------------------------------
     def run_episodes(
         self,
         count: int,
@@ -147,40 +113,26 @@ class NNPolicy(ABC):
         envs: list[gym.Env[np.ndarray, np.ndarray]] | None = None,
         on_episodes: Callable[[int], None] | None = None,
     ) -> list[Episode]:
-        """Run ``count`` episodes in batches; when exploring, grow the buffer after each batch.
-
-        ``on_episodes`` is told how many episodes each finished batch held (for progress bars).
-        """
-        episodes: list[Episode] = []
-        width = self.config.batch_episodes
-        noise_fn = self._noise_fn(explore)
-        simulator = (
-            make_simulator(envs, self.config.simulator) if envs is not None else self._simulator()
+        """``count`` episodes of the protocol's ``phase`` (see ``protocol.run_episodes``)."""
+        return protocol.run_episodes(
+            self, count, phase, iteration, explore=explore, envs=envs, on_episodes=on_episodes
         )
-        for first in range(0, count, width):
-            numbers = range(first, min(first + width, count))
-            plans = [
-                plan_episode(
-                    self.config.seed,
-                    phase,
-                    iteration,
-                    n,
-                    steps=self.horizon,
-                    action_space=self.action_space,
-                    noise_fn=noise_fn,
-                )
-                for n in numbers
-            ]
-            retriever = self if len(self.index) > 0 else None
-            batch = run_batch(simulator, plans, retriever, self.action_space)
-            self.env_steps += sum(len(e.actions) for e in batch) * self.config.action_repeat
-            if explore:
-                self.store([e for e in batch if e.total_return >= self.config.threshold])
-            episodes.extend(batch)
-            if on_episodes is not None:
-                on_episodes(len(batch))
-        return episodes
 
+    def learn(
+        self,
+        iterations: int,
+        callback: Callable[[dict[str, float]], None] | None = None,
+        on_episodes: Callable[[int], None] | None = None,
+    ) -> NNPolicy:
+        """Run ``iterations`` more iterations of the protocol (``protocol.learn``); returns self."""
+        protocol.learn(self, iterations, callback, on_episodes)
+        return self
+
+    def evaluate(self, episodes: int = 100, sticky: float = 0.0) -> EvaluationResult:
+        """Noise off, buffer frozen, optionally sticky actions (see ``protocol.evaluate``)."""
+        return protocol.evaluate(self, episodes, sticky)
+
+    # ----- the buffer -----------------------------------------------------------------------
     def store(self, episodes: list[Episode]) -> None:
         """Add successful ``episodes`` to the buffer and index, evicting the oldest if full."""
         if not episodes:
@@ -206,78 +158,6 @@ class NNPolicy(ABC):
         self.index.reset()
         if self.buffer.episodes:
             self.index.add(self.keys(0))
-
-    def learn(
-        self,
-        iterations: int,
-        callback: Callable[[dict[str, float]], None] | None = None,
-        on_episodes: Callable[[int], None] | None = None,
-    ) -> NNPolicy:
-        """Run ``iterations`` more iterations of collect-then-evaluate; returns self.
-
-        ``callback`` receives each iteration's metrics (``METRIC_COLUMNS``) as it ends;
-        ``on_episodes`` the size of every finished batch of episodes.
-        """
-        check_value(iterations, COUNT, "iterations")
-        c = self.config
-        for _ in range(int(iterations)):
-            started = time.perf_counter()
-            iteration = self.iterations_done
-            train = self.run_episodes(
-                c.train_episodes, TRAIN, iteration, explore=True, on_episodes=on_episodes
-            )
-            result = self._evaluate(c.eval_episodes, EVALUATE, iteration, on_episodes=on_episodes)
-            self.iterations_done += 1
-            metrics = {
-                "iteration": self.iterations_done,
-                "eval_success_rate": result.success_rate,
-                "eval_return_mean": result.return_mean,
-                "buffer_size": self.buffer_units(),
-                "action_norm_mean": result.action_norm_mean,
-                "env_steps": self.env_steps,
-                "wall_time_s": time.perf_counter() - started,
-                "train_success_rate": _rate(train, c.threshold),
-                "buffer_episodes": self.buffer.episodes,
-            }
-            if callback is not None:
-                callback(metrics)
-        return self
-
-    def evaluate(self, episodes: int = 100, sticky: float = 0.0) -> EvaluationResult:
-        """Evaluate with noise off and the buffer frozen, optionally with sticky actions.
-
-        Episodes are drawn from a stream of their own, so repeated calls agree.
-        """
-        check_value(episodes, POSITIVE, "episodes")
-        check_value(sticky, PROBABILITY, "sticky")
-        envs = [
-            self.make_env(sticky=sticky) for _ in range(min(episodes, self.config.batch_episodes))
-        ]
-        steps_before = self.env_steps
-        result = self._evaluate(int(episodes), EVALUATE_SAVED, 0, envs=envs)
-        self.env_steps = steps_before  # evaluating a finished policy is not training experience
-        return result
-
-    def _evaluate(
-        self,
-        count: int,
-        phase: int,
-        iteration: int,
-        envs: list[gym.Env[np.ndarray, np.ndarray]] | None = None,
-        on_episodes: Callable[[int], None] | None = None,
-    ) -> EvaluationResult:
-        if count == 0:
-            return EvaluationResult(float("nan"), float("nan"), float("nan"), 0, 0)
-        episodes = self.run_episodes(
-            count, phase, iteration, explore=False, envs=envs, on_episodes=on_episodes
-        )
-        return EvaluationResult(
-            success_rate=_rate(episodes, self.config.threshold),
-            return_mean=float(np.mean([e.total_return for e in episodes])),
-            action_norm_mean=float(np.mean([e.action_norm for e in episodes])),
-            episodes=len(episodes),
-            steps=sum(len(e.actions) for e in episodes),
-        )
 
     # ----- one step at a time -------------------------------------------------------------
     def predict(
@@ -329,10 +209,6 @@ class NNPolicy(ABC):
         if cls is not NNPolicy and not isinstance(policy, cls):
             raise NNPolicyError(f"{path} holds an {policy.kind} policy, not {cls.kind}")
         return policy
-
-
-def _rate(episodes: list[Episode], threshold: float) -> float:
-    return float(np.mean([e.total_return >= threshold for e in episodes])) if episodes else 0.0
 
 
 def _spec_kwargs(env: gym.Env[Any, Any]) -> dict[str, Any]:

@@ -1,0 +1,191 @@
+"""The paper's training protocol, apart from any one policy: iterations of collect, then evaluate.
+
+One iteration runs ``train_episodes`` training episodes (exploration noise on; the successful
+ones, return >= tau, enter the buffer after each batch), then ``eval_episodes`` evaluation
+episodes (noise off, buffer frozen), and reports one row of ``METRIC_COLUMNS``. A policy
+variant supplies retrieval only (``NNPolicy``'s abstract methods); everything here works for
+any of them.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+from typing import TYPE_CHECKING
+
+import gymnasium as gym
+import numpy as np
+
+from nnpolicy.policies.noise import episode_noise
+from nnpolicy.rollout.episodes import (
+    EVALUATE,
+    EVALUATE_SAVED,
+    TRAIN,
+    Episode,
+    plan_episode,
+    run_batch,
+)
+from nnpolicy.rollout.make import make_simulator
+from nnpolicy.validation import COUNT, POSITIVE, PROBABILITY, check_value
+
+if TYPE_CHECKING:
+    from nnpolicy.policies.base import NNPolicy
+
+METRIC_COLUMNS = (
+    "iteration",
+    "eval_success_rate",
+    "eval_return_mean",
+    "buffer_size",
+    "action_norm_mean",
+    "env_steps",
+    "wall_time_s",
+    "train_success_rate",
+    "buffer_episodes",
+)
+"""One row per iteration, in this order (``metrics.jsonl`` and ``metrics.csv``)."""
+
+
+@dataclass(frozen=True)
+class EvaluationResult:
+    """Outcome of a set of evaluation episodes (noise off, buffer frozen)."""
+
+    success_rate: float
+    return_mean: float
+    action_norm_mean: float
+    episodes: int
+    steps: int
+
+
+def noise_fn(
+    policy: NNPolicy, explore: bool
+) -> Callable[[np.random.Generator, int, int], np.ndarray]:
+    """The exploration noise of the policy's config while exploring, else none."""
+    c = policy.config
+    kind = c.noise if explore else "none"
+    return partial(episode_noise, kind, sigma=c.noise_sigma, theta=c.ou_theta, dt=c.ou_dt)
+
+
+def run_episodes(
+    policy: NNPolicy,
+    count: int,
+    phase: int,
+    iteration: int,
+    *,
+    explore: bool,
+    envs: list[gym.Env[np.ndarray, np.ndarray]] | None = None,
+    on_episodes: Callable[[int], None] | None = None,
+) -> list[Episode]:
+    """Run ``count`` episodes in batches; when exploring, grow the buffer after each batch.
+
+    ``on_episodes`` is told how many episodes each finished batch held (for progress bars).
+    """
+    episodes: list[Episode] = []
+    width = policy.config.batch_episodes
+    noises = noise_fn(policy, explore)
+    simulator = (
+        make_simulator(envs, policy.config.simulator) if envs is not None else policy._simulator()
+    )
+    for first in range(0, count, width):
+        numbers = range(first, min(first + width, count))
+        plans = [
+            plan_episode(
+                policy.config.seed,
+                phase,
+                iteration,
+                n,
+                steps=policy.horizon,
+                action_space=policy.action_space,
+                noise_fn=noises,
+            )
+            for n in numbers
+        ]
+        retriever = policy if len(policy.index) > 0 else None
+        batch = run_batch(simulator, plans, retriever, policy.action_space)
+        policy.env_steps += sum(len(e.actions) for e in batch) * policy.config.action_repeat
+        if explore:
+            policy.store([e for e in batch if e.total_return >= policy.config.threshold])
+        episodes.extend(batch)
+        if on_episodes is not None:
+            on_episodes(len(batch))
+    return episodes
+
+
+def learn(
+    policy: NNPolicy,
+    iterations: int,
+    callback: Callable[[dict[str, float]], None] | None = None,
+    on_episodes: Callable[[int], None] | None = None,
+) -> None:
+    """Run ``iterations`` more iterations of collect-then-evaluate on ``policy``.
+
+    ``callback`` receives each iteration's metrics (``METRIC_COLUMNS``) as it ends;
+    ``on_episodes`` the size of every finished batch of episodes.
+    """
+    check_value(iterations, COUNT, "iterations")
+    c = policy.config
+    for _ in range(int(iterations)):
+        started = time.perf_counter()
+        iteration = policy.iterations_done
+        train = run_episodes(
+            policy, c.train_episodes, TRAIN, iteration, explore=True, on_episodes=on_episodes
+        )
+        result = _evaluate(policy, c.eval_episodes, EVALUATE, iteration, on_episodes=on_episodes)
+        policy.iterations_done += 1
+        metrics = {
+            "iteration": policy.iterations_done,
+            "eval_success_rate": result.success_rate,
+            "eval_return_mean": result.return_mean,
+            "buffer_size": policy.buffer_units(),
+            "action_norm_mean": result.action_norm_mean,
+            "env_steps": policy.env_steps,
+            "wall_time_s": time.perf_counter() - started,
+            "train_success_rate": success_rate(train, c.threshold),
+            "buffer_episodes": policy.buffer.episodes,
+        }
+        if callback is not None:
+            callback(metrics)
+
+
+def evaluate(policy: NNPolicy, episodes: int = 100, sticky: float = 0.0) -> EvaluationResult:
+    """Evaluate with noise off and the buffer frozen, optionally with sticky actions.
+
+    Episodes are drawn from a stream of their own, so repeated calls agree.
+    """
+    check_value(episodes, POSITIVE, "episodes")
+    check_value(sticky, PROBABILITY, "sticky")
+    envs = [
+        policy.make_env(sticky=sticky) for _ in range(min(episodes, policy.config.batch_episodes))
+    ]
+    steps_before = policy.env_steps
+    result = _evaluate(policy, int(episodes), EVALUATE_SAVED, 0, envs=envs)
+    policy.env_steps = steps_before  # evaluating a finished policy is not training experience
+    return result
+
+
+def _evaluate(
+    policy: NNPolicy,
+    count: int,
+    phase: int,
+    iteration: int,
+    envs: list[gym.Env[np.ndarray, np.ndarray]] | None = None,
+    on_episodes: Callable[[int], None] | None = None,
+) -> EvaluationResult:
+    if count == 0:
+        return EvaluationResult(float("nan"), float("nan"), float("nan"), 0, 0)
+    episodes = run_episodes(
+        policy, count, phase, iteration, explore=False, envs=envs, on_episodes=on_episodes
+    )
+    return EvaluationResult(
+        success_rate=success_rate(episodes, policy.config.threshold),
+        return_mean=float(np.mean([e.total_return for e in episodes])),
+        action_norm_mean=float(np.mean([e.action_norm for e in episodes])),
+        episodes=len(episodes),
+        steps=sum(len(e.actions) for e in episodes),
+    )
+
+
+def success_rate(episodes: list[Episode], threshold: float) -> float:
+    """Share of ``episodes`` whose return reached ``threshold``."""
+    return float(np.mean([e.total_return >= threshold for e in episodes])) if episodes else 0.0
