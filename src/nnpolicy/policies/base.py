@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -20,12 +21,33 @@ from nnpolicy.index import NeighbourIndex, make_index
 from nnpolicy.policies import protocol
 from nnpolicy.policies.buffer import Buffer
 from nnpolicy.policies.config import NNConfig
+from nnpolicy.policies.noise import episode_noise
 from nnpolicy.policies.protocol import METRIC_COLUMNS, EvaluationResult
 from nnpolicy.rollout.episodes import Episode
 from nnpolicy.rollout.make import horizon, make_env, make_simulator
 from nnpolicy.rollout.simulators import BatchSimulator
 
-__all__ = ["METRIC_COLUMNS", "EvaluationResult", "NNPolicy"]
+__all__ = ["METRIC_COLUMNS", "EvaluationResult", "NNPolicy", "PredictState"]
+
+
+@dataclass(frozen=True)
+class PredictState:
+    """What ``NNPolicy.predict`` carries from one step to the next: one row per episode.
+
+    Its arrays are read-only; ``predict`` returns a new state and never changes one passed in.
+    """
+
+    retrieval: np.ndarray
+    """The policy's retrieval state (NN-1: the retrieved actions, (n, horizon, act); NN-2:
+    the state histories, (n, history, obs))."""
+    steps: np.ndarray
+    """(n,) steps each row's episode has taken."""
+    noise: np.ndarray
+    """(n, act) each row's last exploration noise (zero at an episode's start)."""
+
+    def __post_init__(self) -> None:
+        for array in (self.retrieval, self.steps, self.noise):
+            array.flags.writeable = False
 
 
 class NNPolicy(ABC):
@@ -163,35 +185,85 @@ class NNPolicy(ABC):
     def predict(
         self,
         observation: np.ndarray,
-        state: Any = None,
-        episode_start: bool | None = None,
+        state: PredictState | None = None,
+        episode_start: bool | np.ndarray | None = None,
         deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """The action for one observation, Stable-Baselines3 style.
+    ) -> tuple[np.ndarray, PredictState | None]:
+        """Actions for one observation (obs,) or a batch (n, obs), Stable-Baselines3 style.
 
-        ``state`` carries the episode so far (NN-1's retrieved episode and step, NN-2's state
-        history); pass None or ``episode_start=True`` on an episode's first step. The action is
-        the retrieved one (uniform random while the buffer is empty); ``deterministic=False``
-        adds Gaussian noise of ``noise_sigma``.
+        Each row of a batch is an episode of its own (a vector env's sub-environment). ``state``
+        is what the previous call returned, None to start every row; ``episode_start`` (a bool,
+        or one per row) marks the rows whose episode starts with this observation: NN-1
+        retrieves their episode, NN-2 fills their history with it. Returns the actions (act,)
+        or (n, act), clipped to the action space, and a new ``PredictState``: the state passed
+        in is never changed, so it can be kept and passed again.
+
+        The action is the retrieved one, as in evaluation (uniform random while the buffer is
+        empty). NN-1 past the end of its retrieved episode, as past the horizon, issues the
+        centre of the action space. ``deterministic=False`` adds the configured exploration
+        noise (``config.noise``), as in training: each row carries its own noise process (OU
+        by default), which starts at zero when that row's episode starts and continues from
+        its last value otherwise; the shocks come from the policy's own generator (seeded by
+        ``config.seed``), so the same calls on a new or loaded policy give the same actions.
         """
-        observation = np.asarray(observation, dtype=np.float64).reshape(1, -1)
-        if observation.shape[1] != self.observation_size:
+        batch = np.asarray(observation, dtype=np.float64)
+        single = batch.ndim == 1
+        if single:
+            batch = batch.reshape(1, -1)
+        if batch.ndim != 2 or batch.shape[1] != self.observation_size:
             raise NNPolicyError(
-                f"observation has {observation.shape[1]} numbers, expected {self.observation_size}"
+                f"observation has shape {np.shape(observation)}, expected {self.observation_size} "
+                f"numbers or a batch of them, ({self.observation_size},) or "
+                f"(n, {self.observation_size})"
             )
-        if not np.all(np.isfinite(observation)):
+        if not np.all(np.isfinite(batch)):
             raise NNPolicyError("observation holds NaN or infinite values; no neighbour is near it")
-        rng = self._predict_rng
+        rows = len(batch)
+        low, high = self.action_space.low, self.action_space.high
         if len(self.index) == 0:
-            return rng.uniform(self.action_space.low, self.action_space.high), state
-        if state is None or episode_start:
-            state = (self.begin(observation), 0)
-        batch_state, step = state
-        action = self.act(batch_state, observation, step, np.zeros(1, dtype=np.int64))[0]
+            actions = self._predict_rng.uniform(low, high, size=(rows, self.action_size))
+            return (actions[0] if single else actions), state
+        given = np.asarray(False if episode_start is None else episode_start, dtype=bool)
+        if given.size not in (1, rows):
+            raise NNPolicyError(
+                f"episode_start has {given.size} values for {rows} observation row(s)"
+            )
+        starts = np.broadcast_to(given.reshape(-1), (rows,))
+        if state is None:
+            retrieval = self.begin(batch)
+            steps = np.zeros(rows, dtype=np.int64)
+            noise = np.zeros((rows, self.action_size))
+        else:
+            if not isinstance(state, PredictState) or len(state.steps) != rows:
+                raise NNPolicyError(
+                    f"state must be what predict returned for {rows} observation row(s); "
+                    "pass state=None to start every row"
+                )
+            retrieval, steps, noise = state.retrieval.copy(), state.steps.copy(), state.noise.copy()
+            if starts.any():
+                retrieval[starts] = self.begin(batch[starts])
+                steps[starts] = 0
+                noise[starts] = 0.0
+        actions = np.empty((rows, self.action_size))
+        for step in np.unique(steps):  # ``act`` takes the rows that are at one step
+            at = np.flatnonzero(steps == step)
+            actions[at] = self.act(retrieval, batch[at], int(step), at)
         if not deterministic:
-            action = action + self.config.noise_sigma * rng.standard_normal(self.action_size)
-        action = np.clip(action, self.action_space.low, self.action_space.high)
-        return action, (batch_state, step + 1)
+            c = self.config
+            noise = episode_noise(
+                c.noise,
+                self._predict_rng,
+                1,
+                noise.size,
+                c.noise_sigma,
+                c.ou_theta,
+                c.ou_dt,
+                start=noise.reshape(-1),
+            ).reshape(noise.shape)
+            actions = actions + noise
+        actions = np.clip(actions, low, high)
+        new_state = PredictState(retrieval, steps + 1, noise)
+        return (actions[0] if single else actions), new_state
 
     # ----- saving ---------------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:

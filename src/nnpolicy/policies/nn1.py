@@ -42,8 +42,7 @@ class NN1(NNPolicy):
     def begin(self, first_observations: np.ndarray) -> np.ndarray:
         """The retrieved action sequences, (b, horizon, act), padded with the centre action."""
         episodes = self.retrieve(first_observations)
-        centre = (self.action_space.low + self.action_space.high) / 2.0
-        plans = np.tile(centre, (len(episodes), self.horizon, 1)).astype(np.float64)
+        plans = np.tile(self._centre(), (len(episodes), self.horizon, 1))
         starts, lengths = self.buffer.starts, self.buffer.lengths
         for row, episode in enumerate(episodes):
             length = min(int(lengths[episode]), self.horizon)
@@ -54,5 +53,14 @@ class NN1(NNPolicy):
     def act(
         self, state: np.ndarray, observations: np.ndarray, step: int, rows: np.ndarray
     ) -> np.ndarray:
-        """The retrieved episode's action at ``step``; NN-1 does not look at ``observations``."""
+        """The retrieved episode's action at ``step``; NN-1 does not look at ``observations``.
+
+        Past the horizon (an environment that runs longer than the policy's, stepped through
+        ``predict``) the action is the centre, as past the end of a shorter stored episode.
+        """
+        if step >= state.shape[1]:
+            return np.tile(self._centre(), (len(rows), 1))
         return state[rows, step]
+
+    def _centre(self) -> np.ndarray:
+        return ((self.action_space.low + self.action_space.high) / 2.0).astype(np.float64)

@@ -18,12 +18,15 @@ def episode_noise(
     sigma: float,
     theta: float = 0.15,
     dt: float = 0.01,
+    start: np.ndarray | None = None,
 ) -> np.ndarray:
     """Noise for ``steps`` steps of a ``size``-dimensional action, shape (steps, size).
 
-    ``ou`` is the Ornstein-Uhlenbeck process of DDPG started at 0,
-    x[t] = (1 - theta dt) x[t-1] + sigma sqrt(dt) e[t]; ``gaussian`` is sigma e[t];
-    ``none`` is zeros. e[t] are standard normal draws.
+    ``ou`` is the Ornstein-Uhlenbeck process of DDPG, x[t] = (1 - theta dt) x[t-1] +
+    sigma sqrt(dt) e[t], continued from x[-1] = ``start`` (size,), or started at 0 when None;
+    ``gaussian`` is sigma e[t]; ``none`` is zeros. e[t] are standard normal draws, so drawing
+    an episode's noise in one call or step by step (passing each last value as ``start``)
+    gives the same numbers.
     """
     if kind == "none" or sigma == 0.0:
         return np.zeros((steps, size))
@@ -31,5 +34,10 @@ def episode_noise(
     if kind == "gaussian":
         return sigma * shocks
     if kind == "ou":
-        return lfilter([sigma * np.sqrt(dt)], [1.0, -(1.0 - theta * dt)], shocks, axis=0)
+        keep = 1.0 - theta * dt
+        b, a = [sigma * np.sqrt(dt)], [1.0, -keep]
+        if start is None:
+            return lfilter(b, a, shocks, axis=0)
+        noise, _ = lfilter(b, a, shocks, axis=0, zi=keep * np.asarray(start)[None, :])
+        return noise
     raise ValueError(f"unknown noise kind {kind!r}")
