@@ -39,7 +39,23 @@ class BatchSimulator(Protocol):
 
 
 class GymnasiumBatch:
-    """Any Gymnasium environment: one instance per episode, stepped in a Python loop."""
+    """Any Gymnasium environment: one instance per episode, stepped in a Python loop.
+
+    This is Gymnasium's ``SyncVectorEnv`` with autoreset disabled, but for what a batch of
+    episodes needs and ``SyncVectorEnv`` does not do:
+
+    - **it steps only the episodes still running** (``rows``). Episodes of one batch end at
+      different steps (Cart Pole leaves its track, a point mass reaches its goal);
+      ``SyncVectorEnv`` steps every sub-environment on every call, and with autoreset
+      disabled it refuses to step one that has ended, so it would have to autoreset them
+      and throw their steps away;
+    - **a batch may be narrower than its environments** (an iteration's last batch), and
+      resets only the environments it uses, each with its episode's seed;
+    - it gathers no info dicts, only the ``is_success`` flag.
+
+    ``python benchmarks/gymnasium_batch.py`` measures both on the tasks that step through
+    Gymnasium: the same episodes, bit for bit, and this batch the faster on each.
+    """
 
     def __init__(self, envs: Sequence[gym.Env[np.ndarray, np.ndarray]]):
         self.envs = list(envs)
