@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from matplotlib.figure import Figure
 
 from nnpolicy.envs.mujoco_hooks import offscreen_gl
+from nnpolicy.envs.mujoco_tasks import TRACKING_CAMERA
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NNPolicy
 from nnpolicy.rollout.episodes import EVALUATE_SAVED, reset_seed
@@ -32,6 +35,7 @@ def episode_frames(
         env = make({"width": size, "height": size})
     except NNPolicyError:  # an environment that renders at a size of its own
         env = make({})
+    follow_body(env)
     observation, _ = env.reset(seed=reset_seed(policy.config.seed, EVALUATE_SAVED, 0, number))
     frames = [env.render()]
     state, total, done = None, 0.0, False
@@ -43,6 +47,29 @@ def episode_frames(
         done = terminated or truncated
     env.close()
     return [np.asarray(frame) for frame in frames], total >= policy.config.threshold
+
+
+def follow_body(env: gym.Env[Any, Any]) -> None:
+    """Film a MuJoCo environment from its model's tracking camera, if it films from a free one.
+
+    Gymnasium's MuJoCo environments render from a free camera that stays where the body
+    started unless a camera is named; a body that runs (Half-Cheetah, Hopper, Walker2d, Ant)
+    leaves the picture. Their models carry a camera named ``track`` that follows the body;
+    it is used when the environment was given no camera of its own.
+    """
+    base = env.unwrapped
+    renderer = getattr(base, "mujoco_renderer", None)
+    if renderer is None or getattr(renderer, "camera_id", None) != -1:
+        return
+    chosen = (getattr(base, name, None) for name in ("camera_name", "camera_id"))
+    if any(camera is not None for camera in chosen):
+        return  # a camera the user chose
+    import mujoco
+
+    model = getattr(base, "model", None)
+    track = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, TRACKING_CAMERA)
+    if track != -1:
+        renderer.camera_id = track
 
 
 def write_video(frames: list[np.ndarray], path: Path, fps: int = 30) -> Path:

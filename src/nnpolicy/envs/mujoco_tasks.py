@@ -20,6 +20,8 @@ route_warnings()  # before the first model compiles: no MUJOCO_LOG.TXT, no depre
 
 REACHER_SUCCESS_DISTANCE = 0.04
 HALF_CHEETAH_SUCCESS_X = 5.0
+TRACKING_CAMERA = "track"
+"""The camera of Gymnasium's MuJoCo models that follows the body (``mode="trackcom"``)."""
 
 
 def _with_sparse_reward(
@@ -129,12 +131,19 @@ class SparseHalfCheetahEnv(HalfCheetahEnv):
     Never terminated; truncated at 1000 steps by registration (VIME used 500: pass
     ``max_episode_steps=500`` to ``gymnasium.make``).
 
+    ## Rendering
+    Frames come from the model's ``track`` camera, which follows the cheetah's centre of mass
+    (Gymnasium's default is a free camera that stays where the cheetah started); pass
+    ``camera_name`` or ``camera_id`` to choose another.
+
     ## Arguments
     ``sparse`` plus every argument of ``HalfCheetahEnv``.
     """
 
     def __init__(self, sparse: bool = True, **kwargs: Any) -> None:
         offscreen_gl(kwargs.get("render_mode"))
+        if kwargs.get("camera_name") is None and kwargs.get("camera_id") is None:
+            kwargs["camera_name"] = TRACKING_CAMERA
         super().__init__(**kwargs)
         self.sparse = sparse
 
