@@ -24,6 +24,7 @@ STEPS = 20
 
 
 def frame(env_id: str, size: int) -> np.ndarray:
+    """The task ``env_id`` after ``STEPS`` seeded random steps, as an RGB array."""
     offscreen_gl("rgb_array")
     kwargs = {"render_mode": "rgb_array"}
     if "Reacher" in env_id or "HalfCheetah" in env_id:
@@ -40,6 +41,7 @@ def frame(env_id: str, size: int) -> np.ndarray:
 
 
 def main() -> None:
+    """Write one PNG per paper task."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", default="docs/images/tasks", help="folder for the PNG files")
     parser.add_argument("--size", type=int, default=200, help="width and height in pixels")
