@@ -524,7 +524,7 @@ def cmd_diagnose(args: argparse.Namespace) -> None:
 
 def cmd_ablate(args: argparse.Namespace) -> None:
     """Run the ablation study and write its report."""
-    from nnpolicy.analysis.ablation_report import write_study_report
+    from nnpolicy.analysis.ablation_report import write_diagnoses, write_study_report
     from nnpolicy.experiments.ablations import FULL_STUDY, QUICK_STUDY, run_study
 
     study = QUICK_STUDY if args.quick else FULL_STUDY
@@ -545,6 +545,7 @@ def cmd_ablate(args: argparse.Namespace) -> None:
             on_plan=lambda requests: progress.update(bar, total=len(requests)),
             on_done=lambda request: progress.advance(bar),
         )
+    write_diagnoses(out, study)
     command = "nnpolicy ablate" + (" --quick" if args.quick else "") + f" --out {args.out}"
     console.print(f"report: {write_study_report(out, study, command)}")
 

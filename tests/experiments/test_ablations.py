@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from nnpolicy.analysis.ablation_report import flatness, write_study_report
+from nnpolicy.analysis.ablation_report import flatness, write_diagnoses, write_study_report
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.ablations import FULL_STUDY, Ablation, Study, run_study, study_requests
 from nnpolicy.experiments.run_folder import read_metrics
@@ -31,14 +31,16 @@ def test_a_small_study_end_to_end(tmp_path):
             Ablation("PointMass", "nn1", "default", "the defaults"),
             Ablation("PointMass", "nn1", "gaussian", "Gaussian noise", {"noise": "gaussian"}),
         ),
-        train_episodes=10,
+        train_episodes=30,
         eval_episodes=10,
     )
     with pytest.raises(NNPolicyError, match="no finished default run"):
         write_study_report(tmp_path, study, "test")
     requests = run_study(tmp_path, study, workers=1)
     assert len(requests) == 4
+    assert [p.name for p in write_diagnoses(tmp_path, study)] == ["diagnosis_PointMass_nn1.png"]
     report = write_study_report(tmp_path, study, "nnpolicy ablate --test").read_text()
+    assert "**Diagnosis** of the default run of seed 0" in report
     assert "| gaussian | Gaussian noise |" in report
     assert (tmp_path / "figures" / "ablation_PointMass_nn1.png").is_file()
     final = np.mean(

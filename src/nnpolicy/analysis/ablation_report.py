@@ -114,11 +114,88 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
         picture = figures / f"ablation_{task}_{policy}.png"
         _plot(curves, f"{task} {policy.upper()}", paper[0] if paper else None, picture)
         lines += ["", f"![{task} {policy}](figures/{picture.name})", ""]
+        lines += _diagnosis_lines(out, task, policy, study)
     if not found:
         raise NNPolicyError(f"{out} holds no finished default run; nothing to report")
     path = out / "ablations.md"
     write_text_atomic(path, "\n".join(lines) + "\n")
     return path
+
+
+DIAGNOSIS_EPISODES = 200
+
+
+def _diagnosis_name(task: str, policy: str) -> str:
+    return f"diagnosis_{task}_{policy}"
+
+
+def write_diagnoses(out: Path, study: Study) -> list[Path]:
+    """Diagnose the final policy of each default run of seed 0 (needs its checkpoint).
+
+    Writes the summary (``diagnoses/NAME.json``) and the figure (``figures/NAME.png``) that
+    ``write_study_report`` shows; a copy of the study without checkpoints keeps them as files.
+    """
+    from nnpolicy.analysis.diagnostics import diagnose, plot_diagnosis
+    from nnpolicy.experiments.run_folder import CHECKPOINT
+    from nnpolicy.files import write_json_atomic
+    from nnpolicy.policies import NNPolicy
+
+    written = []
+    for request in study_requests(study):
+        if request.seed != 0 or not request.variant.endswith("/default"):
+            continue
+        policy = NNPolicy.load(out / "runs" / request.name / CHECKPOINT)
+        if len(policy.index) == 0:
+            continue  # nothing was ever stored: no retrieval to diagnose
+        diagnosis = diagnose(policy, DIAGNOSIS_EPISODES)
+        name = _diagnosis_name(request.task, request.policy)
+        (out / "diagnoses").mkdir(parents=True, exist_ok=True)
+        write_json_atomic(out / "diagnoses" / f"{name}.json", diagnosis.summary())
+        written.append(plot_diagnosis(diagnosis, out / "figures" / f"{name}.png"))
+    return written
+
+
+def _diagnosis_lines(out: Path, task: str, policy: str, study: Study) -> list[str]:
+    import json
+
+    name = _diagnosis_name(task, policy)
+    path = out / "diagnoses" / f"{name}.json"
+    if not path.is_file():
+        return []
+    summary = json.loads(path.read_text())
+    quartiles = ", ".join(
+        f"{q['success_rate']:.2f}" for q in summary["success_by_key_distance_quartile"]
+    )
+    terciles = ", ".join(
+        f"{q['success_rate']:.2f} ({q['from']:.3g} to {q['to']:.3g})"
+        for q in summary["success_by_neighbour_return_tercile"]
+    )
+    drift = "; ".join(
+        f"{outcome}: "
+        + ", ".join(
+            f"step {point['step']} {point['median']:.3g}"
+            for point in summary[f"median_drift_{outcome}"]
+        )
+        for outcome in ("success", "failure")
+        if summary.get(f"median_drift_{outcome}")
+    )
+    shares = summary["dimension_share"]
+    top = sorted(range(len(shares)), key=lambda i: -shares[i])[:4]
+    what = "drift from the stored episode's state" if policy == "nn1" else "distance to the key"
+    lines = [
+        f"**Diagnosis** of the default run of seed 0 after {study.iterations[(task, policy)]} "
+        f"iterations, on {summary['episodes']} evaluation episodes (success "
+        f"{summary['success_rate']:.2f}): success by key-distance quartile, nearest first: "
+        f"{quartiles}; by the retrieved memory's stored return (tercile, lowest first): "
+        f"{terciles}; median {what} by outcome: {drift}; the key dimensions that make up most "
+        "of the retrieval distance: " + ", ".join(f"{i} ({shares[i]:.0%})" for i in top) + ".",
+    ]
+    if policy == "nn2" and "same_episode_share" in summary:
+        lines[-1] += (
+            f" {summary['same_episode_share']:.0%} of steps retrieve the tuple that follows the "
+            "last step's in the same stored episode."
+        )
+    return [*lines, "", f"![diagnosis](figures/{name}.png)", ""]
 
 
 def final_value_of(curve: list[float]) -> float:
