@@ -128,9 +128,9 @@ def diagnose(policy: NNPolicy, episodes: int = 200) -> Diagnosis:
     if len(policy.index) == 0:
         raise NNPolicyError("the policy's buffer is empty: there is no retrieval to diagnose")
     envs = [policy.make_env() for _ in range(min(episodes, policy.config.batch_episodes))]
-    steps_before = policy.env_steps
+    steps_before = policy.eval_env_steps
     ran = policy.run_episodes(episodes, EVALUATE_SAVED, 0, explore=False, envs=envs)
-    policy.env_steps = steps_before
+    policy.eval_env_steps = steps_before
     if policy.kind == "nn1":
         return _diagnose_nn1(policy, ran)
     return _diagnose_nn2(policy, ran)

@@ -71,6 +71,13 @@ RUN_FIELDS = {
     "config": Field("dict"),
 }
 METRIC_FIELD = Field("float")
+LATER_COLUMNS = ("eval_env_steps",)
+"""Metric columns added after runs were first written: a row of an older run may lack them
+(its ``env_steps`` then counted the evaluation episodes too)."""
+METRIC_FIELDS = {
+    name: Field("float", optional=True) if name in LATER_COLUMNS else METRIC_FIELD
+    for name in METRIC_COLUMNS
+}
 
 
 @dataclass(frozen=True)
@@ -151,7 +158,7 @@ def _read_rows(folder: Path, limit: int | None = None) -> list[dict[str, float]]
             row = json.loads(line)
         except json.JSONDecodeError:
             raise NNPolicyError(f"{path} line {number} is not valid JSON") from None
-        check_fields(row, dict.fromkeys(METRIC_COLUMNS, METRIC_FIELD), f"{path} line {number}")
+        check_fields(row, METRIC_FIELDS, f"{path} line {number}")
         if row["iteration"] != len(rows) + 1:
             raise NNPolicyError(
                 f"{path} line {number} is iteration {row['iteration']}, expected {len(rows) + 1}"

@@ -21,6 +21,7 @@ from nnpolicy.index import NeighbourIndex, make_index
 from nnpolicy.policies import protocol
 from nnpolicy.policies.buffer import Buffer
 from nnpolicy.policies.config import NNConfig
+from nnpolicy.policies.instances import settings_from_instance
 from nnpolicy.policies.noise import episode_noise
 from nnpolicy.policies.protocol import METRIC_COLUMNS, EvaluationResult
 from nnpolicy.rollout.episodes import Episode
@@ -69,8 +70,10 @@ class NNPolicy(ABC):
             self.env_id = env
             self.env_kwargs = dict(env_kwargs or {})
         else:
-            self.env_id = _env_id(env)
-            self.env_kwargs = {**_spec_kwargs(env), **(env_kwargs or {})}
+            # its time limit and action repeat enter the config; other wrappers are refused
+            self.env_id, self.env_kwargs, self.config = settings_from_instance(
+                env, self.config, env_kwargs
+            )
         probe = self.make_env()
         self.observation_size = int(np.prod(probe.observation_space.shape or (0,)))
         self.action_space: gym.spaces.Box = probe.action_space  # type: ignore[assignment]
@@ -80,7 +83,8 @@ class NNPolicy(ABC):
         self.buffer = Buffer(self.observation_size, self.action_size)
         self.index: NeighbourIndex = make_index(self.config.index, self.key_size)
         self.iterations_done = 0
-        self.env_steps = 0
+        self.env_steps = 0  # environment steps of the training episodes so far
+        self.eval_env_steps = 0  # and of the protocol's evaluation episodes
         self._default_simulator: BatchSimulator | None = None
         self._predict_rng = np.random.default_rng([self.config.seed, 3])
 
@@ -282,21 +286,3 @@ class NNPolicy(ABC):
             raise NNPolicyError(f"{path} holds an {policy.kind} policy, not {cls.kind}")
         return policy
 
-
-def _spec_kwargs(env: gym.Env[Any, Any]) -> dict[str, Any]:
-    assert env.spec is not None
-    registered = gym.spec(env.spec.id).kwargs
-    return {
-        k: v
-        for k, v in env.spec.kwargs.items()
-        if registered.get(k, object()) != v and k != "render_mode"
-    }
-
-
-def _env_id(env: gym.Env[Any, Any]) -> str:
-    if env.spec is None:
-        raise NNPolicyError(
-            "the environment has no registered spec; register it with gymnasium.register and "
-            "pass its id, so that the policy can make copies for batched collection"
-        )
-    return env.spec.id

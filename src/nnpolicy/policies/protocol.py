@@ -43,8 +43,13 @@ METRIC_COLUMNS = (
     "wall_time_s",
     "train_success_rate",
     "buffer_episodes",
+    "eval_env_steps",
 )
-"""One row per iteration, in this order (``metrics.jsonl`` and ``metrics.csv``)."""
+"""One row per iteration, in this order (``metrics.jsonl`` and ``metrics.csv``).
+
+``env_steps`` counts the training experience so far (the training episodes' environment
+steps, what the buffer could learn from); ``eval_env_steps`` the evaluation episodes' steps so
+far, which never enter the buffer. Both are cumulative."""
 
 
 @dataclass(frozen=True)
@@ -103,9 +108,12 @@ def run_episodes(
         ]
         retriever = policy if len(policy.index) > 0 else None
         batch = run_batch(simulator, plans, retriever, policy.action_space)
-        policy.env_steps += sum(len(e.actions) for e in batch) * policy.config.action_repeat
+        steps = sum(len(e.actions) for e in batch) * policy.config.action_repeat
         if explore:
+            policy.env_steps += steps
             policy.store([e for e in batch if e.total_return >= policy.config.threshold])
+        else:
+            policy.eval_env_steps += steps
         episodes.extend(batch)
         if on_episodes is not None:
             on_episodes(len(batch))
@@ -143,6 +151,7 @@ def learn(
             "wall_time_s": time.perf_counter() - started,
             "train_success_rate": success_rate(train, c.threshold),
             "buffer_episodes": policy.buffer.episodes,
+            "eval_env_steps": policy.eval_env_steps,
         }
         if callback is not None:
             callback(metrics)
@@ -158,9 +167,9 @@ def evaluate(policy: NNPolicy, episodes: int = 100, sticky: float = 0.0) -> Eval
     envs = [
         policy.make_env(sticky=sticky) for _ in range(min(episodes, policy.config.batch_episodes))
     ]
-    steps_before = policy.env_steps
+    steps_before = policy.eval_env_steps
     result = _evaluate(policy, int(episodes), EVALUATE_SAVED, 0, envs=envs)
-    policy.env_steps = steps_before  # evaluating a finished policy is not training experience
+    policy.eval_env_steps = steps_before  # steps of the protocol's evaluations only
     return result
 
 

@@ -49,6 +49,7 @@ META_FIELDS = {
     "config": Field("dict"),
     "iterations_done": COUNT,
     "env_steps": Field("int", minimum=0, maximum=10**18),
+    "eval_env_steps": Field("int", minimum=0, maximum=10**18, optional=True),
     "buffer_sha256": Field("str"),
 }
 INDEX_FIELDS = {
@@ -125,6 +126,7 @@ def save_policy(policy: NNPolicy, folder: Path) -> Path:
         "config": policy.config.to_dict(),
         "iterations_done": policy.iterations_done,
         "env_steps": policy.env_steps,
+        "eval_env_steps": policy.eval_env_steps,
         "buffer_file": buffer_file,
         "buffer_sha256": buffer_sha,
         "index": policy.index.describe(),
@@ -271,6 +273,8 @@ def load_policy(folder: Path, env_id: str | None = None) -> NNPolicy:
         policy.rebuild_index()
     policy.iterations_done = int(meta["iterations_done"])
     policy.env_steps = int(meta["env_steps"])
+    # saved before evaluation steps were counted apart (env_steps then held both): 0
+    policy.eval_env_steps = int(meta.get("eval_env_steps") or 0)
     return policy
 
 
