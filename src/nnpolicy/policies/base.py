@@ -8,7 +8,6 @@ training protocol that drives any of them (iterations, evaluation, metrics) is
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -128,35 +127,13 @@ class NNPolicy(ABC):
             self._default_simulator = make_simulator(envs, self.config.simulator)
         return self._default_simulator
 
-    # ----- the protocol (nnpolicy.policies.protocol) ---------------------------------------
-    def run_episodes(
-        self,
-        count: int,
-        phase: int,
-        iteration: int,
-        *,
-        explore: bool,
-        envs: list[gym.Env[np.ndarray, np.ndarray]] | None = None,
-        on_episodes: Callable[[int], None] | None = None,
-    ) -> list[Episode]:
-        """``count`` episodes of the protocol's ``phase`` (see ``protocol.run_episodes``)."""
-        return protocol.run_episodes(
-            self, count, phase, iteration, explore=explore, envs=envs, on_episodes=on_episodes
-        )
-
-    def learn(
-        self,
-        iterations: int,
-        callback: Callable[[dict[str, float]], None] | None = None,
-        on_episodes: Callable[[int], None] | None = None,
-    ) -> NNPolicy:
-        """Run ``iterations`` more iterations of the protocol (``protocol.learn``); returns self."""
-        protocol.learn(self, iterations, callback, on_episodes)
-        return self
-
-    def evaluate(self, episodes: int = 100, sticky: float = 0.0) -> EvaluationResult:
-        """Noise off, buffer frozen, optionally sticky actions (see ``protocol.evaluate``)."""
-        return protocol.evaluate(self, episodes, sticky)
+    # ----- the protocol (nnpolicy.policies.protocol), as methods ---------------------------
+    run_episodes = protocol.run_episodes
+    """Episodes of one phase of the protocol, in batches (see ``protocol.run_episodes``)."""
+    learn = protocol.learn
+    """More iterations of the protocol; returns the policy (see ``protocol.learn``)."""
+    evaluate = protocol.evaluate
+    """Noise off, buffer frozen, optionally sticky actions (see ``protocol.evaluate``)."""
 
     # ----- the buffer -----------------------------------------------------------------------
     def store(self, episodes: list[Episode]) -> None:

@@ -125,8 +125,8 @@ def learn(
     iterations: int,
     callback: Callable[[dict[str, float]], None] | None = None,
     on_episodes: Callable[[int], None] | None = None,
-) -> None:
-    """Run ``iterations`` more iterations of collect-then-evaluate on ``policy``.
+) -> NNPolicy:
+    """Run ``iterations`` more iterations of collect-then-evaluate on ``policy``; return it.
 
     ``callback`` receives each iteration's metrics (``METRIC_COLUMNS``) as it ends;
     ``on_episodes`` the size of every finished batch of episodes.
@@ -155,6 +155,7 @@ def learn(
         }
         if callback is not None:
             callback(metrics)
+    return policy
 
 
 def evaluate(policy: NNPolicy, episodes: int = 100, sticky: float = 0.0) -> EvaluationResult:
