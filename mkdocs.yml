@@ -30,7 +30,7 @@ nav:
       - nnpolicy.rollout: api/rollout.md
       - nnpolicy.experiments: api/experiments.md
       - nnpolicy.analysis: api/analysis.md
-      - nnpolicy.validation and files: api/validation.md
+      - the top-level modules: api/toplevel.md
 markdown_extensions:
   - admonition
   - tables
