@@ -108,17 +108,17 @@ def _by_bins(values: np.ndarray, success: np.ndarray, bins: int) -> list[dict[st
     ]
 
 
-def _drift_at(drifts: list[list[float]]) -> dict[str, float]:
-    """Median drift across episodes at fractions of the longest episode."""
+def _drift_at(drifts: list[list[float]]) -> list[dict[str, float]]:
+    """Median drift across episodes at fractions of the longest episode, earliest first."""
     if not drifts:
-        return {}
+        return []
     longest = max(len(d) for d in drifts)
-    result = {}
+    result = []
     for fraction in DRIFT_FRACTIONS:
         step = max(0, int(round(fraction * longest)) - 1)
         values = [d[step] for d in drifts if len(d) > step]
         if values:
-            result[f"step {step + 1}"] = float(np.median(values))
+            result.append({"step": step + 1, "median": float(np.median(values))})
     return result
 
 
@@ -147,7 +147,7 @@ def _dimension_share(queries: np.ndarray, keys: np.ndarray, size: int) -> list[f
 def _diagnose_nn1(policy: NNPolicy, ran: list[Any]) -> Diagnosis:
     buffer, threshold = policy.buffer, policy.config.threshold
     firsts = np.stack([e.observations[0] for e in ran])
-    distances, neighbours = policy.index.search(firsts)
+    distances, neighbours = policy.search(firsts)
     starts, lengths = buffer.starts, buffer.lengths
     totals = np.add.reduceat(buffer.rewards, starts)
     keys = buffer.observations[starts[neighbours]]
@@ -167,7 +167,9 @@ def _diagnose_nn1(policy: NNPolicy, ran: list[Any]) -> Diagnosis:
                 same_episode_share=float("nan"),
             )
         )
-    share = _dimension_share(firsts, keys, policy.observation_size)
+    share = _dimension_share(
+        policy.weighted(firsts), policy.weighted(keys), policy.observation_size
+    )
     return Diagnosis(policy.kind, policy.env_id, result, share)
 
 
@@ -177,10 +179,10 @@ def _diagnose_nn2(policy: NNPolicy, ran: list[Any]) -> Diagnosis:
     episode_of = np.repeat(np.arange(buffer.episodes), buffer.lengths)
     to_go = buffer.returns_to_go()
     result, queries_all, keys_all = [], [], []
-    stored_keys = policy.keys(0)
+    stored_keys = policy.index_keys(0)
     for episode in ran:
         queries = state_histories(episode.observations, history)
-        distances, rows = policy.index.search(queries)
+        distances, rows = policy.search(queries)
         follows = (episode_of[rows[1:]] == episode_of[rows[:-1]]) & (rows[1:] == rows[:-1] + 1)
         result.append(
             EpisodeDiagnosis(
@@ -192,7 +194,7 @@ def _diagnose_nn2(policy: NNPolicy, ran: list[Any]) -> Diagnosis:
                 same_episode_share=float(follows.mean()) if len(follows) else 1.0,
             )
         )
-        queries_all.append(queries)
+        queries_all.append(policy.weighted(queries))
         keys_all.append(stored_keys[rows])
     share = _dimension_share(
         np.concatenate(queries_all), np.concatenate(keys_all), policy.observation_size

@@ -61,7 +61,21 @@ ABLATIONS: tuple[Ablation, ...] = (
         "buffer updated after every episode, as the paper's sequential description",
         {"batch_episodes": 1},
     ),
+    Ablation(
+        "SparseReacher",
+        "nn1",
+        "key-std",
+        "each key dimension divided by its spread over initial observations",
+        {"key_scale": "std"},
+    ),
     *_standard("SparseReacher", "nn2"),
+    Ablation(
+        "SparseReacher",
+        "nn2",
+        "key-std",
+        "each key dimension divided by its spread over random episodes",
+        {"key_scale": "std"},
+    ),
     Ablation(
         "SparseReacher",
         "nn2",

@@ -21,6 +21,7 @@ from nnpolicy.policies import protocol
 from nnpolicy.policies.buffer import Buffer
 from nnpolicy.policies.config import NNConfig
 from nnpolicy.policies.instances import settings_from_instance
+from nnpolicy.policies.key_scale import key_weights
 from nnpolicy.policies.noise import episode_noise
 from nnpolicy.policies.protocol import METRIC_COLUMNS, EvaluationResult
 from nnpolicy.rollout.episodes import Episode
@@ -81,6 +82,7 @@ class NNPolicy(ABC):
         probe.close()
         self.buffer = Buffer(self.observation_size, self.action_size)
         self.index: NeighbourIndex = make_index(self.config.index, self.key_size)
+        self.key_weights = key_weights(self)
         self.iterations_done = 0
         self.env_steps = 0  # environment steps of the training episodes so far
         self.eval_env_steps = 0  # and of the protocol's evaluation episodes
@@ -143,7 +145,7 @@ class NNPolicy(ABC):
         first_new = self.buffer.episodes
         for episode in episodes:
             self.buffer.add(episode.observations, episode.actions, episode.rewards)
-        self.index.add(self.keys(first_new))
+        self.index.add(self.index_keys(first_new))
         limit = self.config.buffer_size
         if limit is not None and self.buffer_units() > limit:
             # Each episode holds as many index rows as it counts towards the cap.
@@ -160,7 +162,21 @@ class NNPolicy(ABC):
         """Re-key the whole buffer (after eviction or loading)."""
         self.index.reset()
         if self.buffer.episodes:
-            self.index.add(self.keys(0))
+            self.index.add(self.index_keys(0))
+
+    def weighted(self, keys: np.ndarray) -> np.ndarray:
+        """``keys`` (or queries) in the space the index measures distance in (``key_scale``)."""
+        if self.key_weights is None:
+            return keys
+        return keys * np.tile(self.key_weights, self.key_size // self.observation_size)
+
+    def index_keys(self, first_episode: int) -> np.ndarray:
+        """The keys of episodes ``first_episode`` on, as the index holds them."""
+        return self.weighted(self.keys(first_episode))
+
+    def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Squared distances and rows of the nearest stored key of each query (unweighted)."""
+        return self.index.search(self.weighted(queries))
 
     # ----- one step at a time -------------------------------------------------------------
     def predict(
@@ -262,4 +278,3 @@ class NNPolicy(ABC):
         if cls is not NNPolicy and not isinstance(policy, cls):
             raise NNPolicyError(f"{path} holds an {policy.kind} policy, not {cls.kind}")
         return policy
-

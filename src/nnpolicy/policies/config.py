@@ -11,6 +11,7 @@ from typing import Any
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.index import INDEX_KINDS
+from nnpolicy.policies.key_scale import KEY_SCALES
 from nnpolicy.rollout.make import SIMULATORS
 from nnpolicy.validation import BIG, COUNT, Field, field_problems
 
@@ -47,6 +48,9 @@ class NNConfig:
     index: str = "auto"
     """Nearest-neighbour search: auto (exact below 10,000 keys, an inverted file above), exact,
     ivf (the inverted file from the first key on) or bruteforce (the numpy reference)."""
+    key_scale: str = "none"
+    """Weights of the retrieval distance: none (plain Euclidean, as the paper) or std (each
+    observation dimension divided by its spread on the task, measured from the seed)."""
     action_repeat: int = 1
     """Issue each action this many times (the paper's Cart Pole used 4)."""
     max_episode_steps: int | None = None
@@ -92,6 +96,7 @@ CONFIG_FIELDS: dict[str, Field] = {
     "action_repeat": Field("int", minimum=1, maximum=10_000),
     "max_episode_steps": Field("int", minimum=1, maximum=BIG, optional=True),
     "simulator": Field("str", choices=SIMULATORS),
+    "key_scale": Field("str", choices=KEY_SCALES),
 }
 """What each field of ``NNConfig`` must be: checked on every construction, so also on load."""
 

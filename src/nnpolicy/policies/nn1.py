@@ -37,7 +37,7 @@ class NN1(NNPolicy):
 
     def retrieve(self, first_observations: np.ndarray) -> np.ndarray:
         """Stored episode numbers nearest to each of ``first_observations``."""
-        return self.index.search(first_observations)[1]
+        return self.search(first_observations)[1]
 
     def begin(self, first_observations: np.ndarray) -> np.ndarray:
         """The retrieved action sequences, (b, horizon, act), padded with the centre action."""

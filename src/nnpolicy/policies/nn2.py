@@ -65,5 +65,5 @@ class NN2(NNPolicy):
         if step > 0:
             state[rows, :-1] = state[rows, 1:]
             state[rows, -1] = observations
-        _, tuples = self.index.search(state[rows].reshape(len(rows), -1))
+        _, tuples = self.search(state[rows].reshape(len(rows), -1))
         return self.buffer.actions[tuples]

@@ -294,6 +294,6 @@ def _restore_index(policy: NNPolicy, folder: Path, saved: dict[str, Any]) -> Non
             f"index {policy.config.index!r}"
         )
     try:
-        restore(saved, path.read_bytes(), policy.keys(0))
+        restore(saved, path.read_bytes(), policy.index_keys(0))
     except (ValueError, RuntimeError) as error:
         raise NNPolicyError(f"{path} cannot be used: {error}") from None
