@@ -1,7 +1,13 @@
 import numpy as np
 import pytest
 
-from nnpolicy.analysis.ablation_report import flatness, write_diagnoses, write_study_report
+from nnpolicy.analysis.ablation_report import (
+    export_study,
+    flatness,
+    rebuild_study,
+    write_diagnoses,
+    write_study_report,
+)
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.ablations import FULL_STUDY, Ablation, Study, run_study, study_requests
 from nnpolicy.experiments.run_folder import read_metrics
@@ -43,6 +49,11 @@ def test_a_small_study_end_to_end(tmp_path):
     assert "**Diagnosis** of the default run of seed 0" in report
     assert "| gaussian | Gaussian noise |" in report
     assert (tmp_path / "figures" / "ablation_PointMass_nn1.png").is_file()
+    exported = export_study(tmp_path, tmp_path / "exported", study, "cmd")
+    assert not list((tmp_path / "exported").rglob("checkpoint"))
+    before = exported.read_bytes()
+    assert "**Diagnosis**" in before.decode()
+    assert rebuild_study(tmp_path / "exported", study, "cmd").read_bytes() == before
     final = np.mean(
         [r["eval_success_rate"] for r in read_metrics(tmp_path / "runs" / requests[0].name)[-3:]]
     )

@@ -223,3 +223,46 @@ def _plot(
     axes.set_title(title)
     figure.tight_layout()
     figure.savefig(path, dpi=110)
+
+
+def export_study(out: Path, target: Path, study: Study, command: str) -> Path:
+    """Copy the study's plain results (no checkpoints) to ``target`` and write its report there.
+
+    What is copied is all the report is computed from: each run's ``config.json`` and the
+    metrics rows its checkpoint vouches for, the plan, the diagnoses and the figures; so the
+    copy can be committed and its report rebuilt anywhere with ``rebuild_study``.
+    """
+    import shutil
+
+    from nnpolicy.experiments.reproduce import check_sweep_out
+    from nnpolicy.experiments.run_folder import CONFIG_FILE, write_metrics
+    from nnpolicy.files import locked
+
+    if target.resolve() == out.resolve():
+        raise NNPolicyError("--export must name another folder than the study")
+    check_sweep_out(target)
+    target.mkdir(parents=True, exist_ok=True)
+    with locked(target):
+        shutil.copy2(out / "plan.json", target / "plan.json")
+        for request in study_requests(study):
+            source, copy = out / "runs" / request.name, target / "runs" / request.name
+            if not (source / CONFIG_FILE).is_file():
+                continue
+            copy.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source / CONFIG_FILE, copy / CONFIG_FILE)
+            write_metrics(copy, read_metrics(source))
+        for folder, pattern in (("diagnoses", "*.json"), ("figures", "diagnosis_*.png")):
+            (target / folder).mkdir(parents=True, exist_ok=True)
+            for path in (out / folder).glob(pattern):
+                shutil.copy2(path, target / folder / path.name)
+        return write_study_report(target, study, command)
+
+
+def rebuild_study(folder: Path, study: Study, command: str) -> Path:
+    """Write the report of a study (or an exported copy) again from its files."""
+    from nnpolicy.files import locked
+
+    if not (folder / "plan.json").is_file():
+        raise NNPolicyError(f"{folder} is not a study folder: it has no plan.json")
+    with locked(folder):
+        return write_study_report(folder, study, command)

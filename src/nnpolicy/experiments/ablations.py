@@ -68,20 +68,16 @@ ABLATIONS: tuple[Ablation, ...] = (
         "each key dimension divided by its spread over initial observations",
         {"key_scale": "std"},
     ),
-    *_standard("SparseReacher", "nn2"),
+    Ablation("SparseReacher", "nn2", "default", "the protocol as reproduced"),
+    Ablation(
+        "SparseReacher", "nn2", "gaussian", "Gaussian noise instead of OU", {"noise": "gaussian"}
+    ),
     Ablation(
         "SparseReacher",
         "nn2",
         "key-std",
         "each key dimension divided by its spread over random episodes",
         {"key_scale": "std"},
-    ),
-    Ablation(
-        "SparseReacher",
-        "nn2",
-        "per-episode",
-        "buffer updated after every episode",
-        {"batch_episodes": 1},
     ),
     Ablation("SparseReacher", "nn2", "history1", "the current observation only", {"history": 1}),
     Ablation("SparseReacher", "nn2", "history8", "eight observations", {"history": 8}),
@@ -106,7 +102,7 @@ FULL_STUDY = Study(
     seeds=5,
     iterations={
         ("SparseReacher", "nn1"): 60,
-        ("SparseReacher", "nn2"): 40,
+        ("SparseReacher", "nn2"): 30,
         ("SparseHalfCheetah", "nn1"): 15,
     },
     ablations=ABLATIONS,
