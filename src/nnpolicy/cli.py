@@ -180,8 +180,8 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
     import shlex
     import time
 
-    from nnpolicy.experiments.reproduce import reproduce
     from nnpolicy.experiments.suite import scale_from_json
+    from nnpolicy.reproduction import reproduce
 
     only = tuple(part.strip() for part in args.only.split(",") if part.strip())
     state = {"done": 0, "runs": 0}
@@ -239,8 +239,7 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
 
 def cmd_report(args: argparse.Namespace) -> None:
     """Rebuild a sweep's report from its files, or export its plain results."""
-    from nnpolicy.analysis.report import rebuild
-    from nnpolicy.experiments.reproduce import export
+    from nnpolicy.reproduction import export, rebuild
 
     sweep = Path(args.sweep)
     if args.export:

@@ -12,9 +12,9 @@ import pytest
 from nnpolicy.cli import main
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.backends import is_done
-from nnpolicy.experiments.reproduce import reproduce
 from nnpolicy.experiments.run_folder import read_metrics
 from nnpolicy.experiments.suite import FULL, QUICK, paper_suite
+from nnpolicy.reproduction import reproduce
 
 sys.path.insert(0, str(Path(__file__).parent))
 from tiny import SCRIPT, TINY  # noqa: E402

@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 sys.path.insert(0, {here!r})
 from tiny import TINY
-from nnpolicy.experiments.reproduce import reproduce
+from nnpolicy.reproduction import reproduce
 if __name__ == "__main__":
     reproduce(Path(sys.argv[1]), scale=TINY, only=("table1",), workers=1, frames=False)
 """

@@ -1,4 +1,8 @@
-"""``nnpolicy reproduce``: the paper's experiments, run in parallel, then the report."""
+"""The sweep of the paper's experiments: running it in parallel, and exporting its plain results.
+
+Nothing here writes the report: that is ``nnpolicy.analysis``'s, and
+``nnpolicy.reproduction`` composes the two (``reproduce``, ``export``).
+"""
 
 from __future__ import annotations
 
@@ -55,7 +59,7 @@ def check_compatible(folder: Path, requests: list[RunRequest], force: bool) -> N
         shutil.rmtree(folder / "runs" / name, ignore_errors=True)
 
 
-def reproduce(
+def run_sweep(
     out: Path,
     *,
     quick: bool = False,
@@ -67,12 +71,17 @@ def reproduce(
     command: str = "nnpolicy reproduce",
     scale: Scale | None = None,
     force: bool = False,
-    frames: bool = True,
     on_plan: Callable[[list[RunRequest]], None] | None = None,
     on_start: Callable[[RunRequest], None] | None = None,
     on_done: Callable[[RunRequest], None] | None = None,
+    then: Callable[[Path], Path] | None = None,
 ) -> Path:
-    """Run every run the chosen experiments need (skipping finished ones) and write the report."""
+    """Run every run the chosen experiments need (skipping finished ones) into ``out``.
+
+    Returns ``then(out)``, called while the sweep's lock is still held so that no other
+    command changes the runs in between (the report's writer, in ``nnpolicy.reproduction``),
+    or ``out`` without it.
+    """
     chosen = scale or (QUICK if quick else FULL)
     if seeds is not None:
         if seeds < 1:
@@ -102,11 +111,9 @@ def reproduce(
             on_start=on_start,
             on_done=on_done,
         )
-        from nnpolicy.analysis.report import Report
-
         name = "custom" if scale is not None else ("quick" if quick else "full")
         write_json_atomic(out / "sweep.json", {"command": command, "scale": name})
-        return Report(out, requests).write(command, name, chosen.seeds, frames=frames)
+        return then(out) if then is not None else out
 
 
 def check_sweep_out(folder: Path) -> None:
@@ -126,14 +133,14 @@ LIGHT_FILES = (
 )
 
 
-def export(sweep: Path, target: Path) -> Path:
-    """Copy a sweep's plain results (not its checkpoints) to ``target`` and rebuild the report.
+def export_runs(sweep: Path, target: Path, then: Callable[[Path], Path] | None = None) -> Path:
+    """Copy a sweep's plain results (not its checkpoints) to ``target``.
 
     What is copied is all the report is computed from, so the copy can be committed and its
     report rebuilt anywhere with ``nnpolicy report TARGET``; the frame strips, which need the
-    checkpoints, are copied as pictures.
+    checkpoints, are copied as pictures. Returns ``then(target)``, called while ``target`` is
+    still locked, or ``target`` without it.
     """
-    from nnpolicy.analysis.report import write_report
     from nnpolicy.experiments.backends import read_plan
 
     requests = read_plan(sweep / PLAN_FILE)
@@ -159,4 +166,4 @@ def export(sweep: Path, target: Path) -> Path:
         (target / "figures").mkdir(exist_ok=True)
         for strip in (sweep / "figures").glob("frames_*.png"):
             shutil.copy2(strip, target / "figures" / strip.name)
-        return write_report(target, frames=False)
+        return then(target) if then is not None else target

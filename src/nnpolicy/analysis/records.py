@@ -1,0 +1,400 @@
+"""The numbers of the reproduction report, gathered from a sweep's files.
+
+Pure functions of the run files (``plan.json``, each run's ``metrics.jsonl``, ``sticky.json``
+and ``result.json``): nothing here draws or writes. Each experiment's function returns what its
+figure and its table show, with the ``Record`` rows that ``summary.json`` holds, in the order
+it holds them. Nothing is typed in but the paper's own values (``paper_values``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nnpolicy.analysis import paper_values
+from nnpolicy.analysis.stats import (
+    FINAL_ITERATIONS,
+    curve_band,
+    final_value,
+    first_iteration_reaching,
+    mean_ci,
+)
+from nnpolicy.experiments.backends import STICKY_FILE, is_done
+from nnpolicy.experiments.parametric import read_result
+from nnpolicy.experiments.run_folder import read_metrics
+from nnpolicy.experiments.suite import STICKY_LEVELS, RunRequest
+
+REACH_LEVELS = (0.5, 0.9)
+"""Success levels whose first iteration Fig. 2's table reports."""
+FIG3_LABELS = ("NN1", "NN2", "PPO, penalty", "PPO, no penalty")
+"""Fig. 3's bars, in their order."""
+PPO_LABELS = {"ppo-penalty": "PPO, penalty", "ppo-no-penalty": "PPO, no penalty"}
+ORDER = ("Reacher", "HalfCheetah", "CartpoleSwingup", "DoublePendulum", "MountainCar")
+"""The paper's order of the tasks."""
+
+
+def task_order(task: str) -> int:
+    """A task's place in the paper's order (Sparse and Dense variants together; others last)."""
+    name = task.removeprefix("Sparse").removeprefix("Dense")
+    return ORDER.index(name) if name in ORDER else len(ORDER)
+
+
+@dataclass
+class Record:
+    """One number of the report, as ``summary.json`` holds it."""
+
+    experiment: str
+    task: str
+    variant: str
+    setting: str
+    metric: str
+    mean: float
+    ci_low: float
+    ci_high: float
+    seeds: int
+    paper_value: float | None = None
+    paper_note: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready, with NaN as null."""
+
+        def clean(value: Any) -> Any:
+            return None if isinstance(value, float) and math.isnan(value) else value
+
+        return {key: clean(value) for key, value in self.__dict__.items()}
+
+
+class Sweep:
+    """A sweep's requests and the plain files of its runs (checkpoints are not needed)."""
+
+    def __init__(self, root: Path, requests: Sequence[RunRequest]):
+        self.root = root
+        self.runs = root / "runs"
+        self.requests = list(requests)
+
+    def finished(self, request: RunRequest) -> bool:
+        """Whether the run's plain files show it finished."""
+        return is_done(request, self.runs / request.name, checkpoint=False)
+
+    def metrics(self, request: RunRequest) -> list[dict[str, float]]:
+        """The run's metrics rows."""
+        return read_metrics(self.runs / request.name)
+
+    def of(self, experiment: str) -> list[RunRequest]:
+        """The requests of one experiment, finished or not."""
+        return [r for r in self.requests if r.experiment == experiment]
+
+    def groups(self, experiment: str) -> dict[tuple[str, str], list[RunRequest]]:
+        """The finished runs of one experiment by (task, variant), in the plan's order.
+
+        Only finished runs: a report made while a sweep runs shows fewer seeds, not half-done
+        curves.
+        """
+        groups: dict[tuple[str, str], list[RunRequest]] = defaultdict(list)
+        for request in self.of(experiment):
+            if self.finished(request):
+                groups[(request.task, request.variant)].append(request)
+        return dict(groups)
+
+    def metrics_of(self, requests: list[RunRequest]) -> list[list[dict[str, float]]]:
+        """The metrics of ``requests``, leaving out runs with no row."""
+        return [m for m in (self.metrics(r) for r in requests) if m]
+
+
+# ----- Fig. 2 --------------------------------------------------------------------------------
+@dataclass
+class Curve:
+    """One variant's success curve on one task, over its seeds."""
+
+    task: str
+    variant: str
+    mean: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    """The 95% bootstrap band, per iteration."""
+    final: Record
+    """Final success: the mean of each run's last ``FINAL_ITERATIONS`` iterations."""
+    runs: int
+    reached: dict[float, list[float]]
+    """For each of ``REACH_LEVELS``, the first iteration of each seed that reached it."""
+
+
+@dataclass
+class Fig2:
+    """Success against iterations: each task's curves, variants in name order."""
+
+    tasks: list[str]
+    curves: dict[str, list[Curve]]
+    records: list[Record] = field(default_factory=list)
+
+
+def fig2(sweep: Sweep) -> Fig2 | None:
+    """Fig. 2's curves, final success and iterations to 50% and 90%; None without runs."""
+    groups = sweep.groups("fig2")
+    if not groups:
+        return None
+    tasks = sorted({task for task, _ in groups}, key=task_order)
+    result = Fig2(tasks, {task: [] for task in tasks})
+    for task in tasks:
+        for (group_task, variant), requests in sorted(groups.items()):
+            if group_task != task:
+                continue
+            runs = sweep.metrics_of(requests)
+            if not runs:
+                continue
+            mean, low, high = curve_band([[row["eval_success_rate"] for row in m] for m in runs])
+            paper = paper_values.FIG2_FINAL_SUCCESS.get((task, variant))
+            final = Record(
+                "fig2",
+                task,
+                variant,
+                f"last {FINAL_ITERATIONS} iterations",
+                "final_eval_success_rate",
+                *mean_ci([final_value(m, "eval_success_rate") for m in runs]),
+                len(runs),
+                paper[0] if paper else None,
+                paper[1] if paper else "",
+            )
+            result.records.append(final)
+            reached: dict[float, list[float]] = {}
+            for level in REACH_LEVELS:
+                firsts = [first_iteration_reaching(m, level) for m in runs]
+                reached[level] = [f for f in firsts if not math.isnan(f)]
+                if reached[level]:
+                    result.records.append(
+                        Record(
+                            "fig2",
+                            task,
+                            variant,
+                            f"seeds reaching {level:.0%}: {len(reached[level])}",
+                            f"iterations_to_{int(level * 100)}",
+                            *mean_ci(reached[level]),
+                            len(reached[level]),
+                        )
+                    )
+            result.curves[task].append(
+                Curve(task, variant, mean, low, high, final, len(runs), reached)
+            )
+    return result
+
+
+# ----- Fig. 3 --------------------------------------------------------------------------------
+@dataclass
+class Fig3:
+    """Action norms of the final NN policies and of PPO, per task (short names)."""
+
+    tasks: list[str]
+    norms: dict[str, dict[str, Record]]
+    """Task, then bar label (``FIG3_LABELS``), to its record."""
+    sparse_success: dict[str, Record]
+    """Task to PPO's success on the sparse reward."""
+    records: list[Record] = field(default_factory=list)
+
+
+def fig3(sweep: Sweep) -> Fig3 | None:
+    """Fig. 3's numbers; None when the sweep has no Fig. 3 run. No bars without norms."""
+    if not sweep.of("fig3"):
+        return None
+    result = Fig3([], defaultdict(dict), {})
+    for (task, variant), requests in sweep.groups("fig2").items():
+        if variant not in ("nn1", "nn2"):
+            continue
+        runs = sweep.metrics_of(requests)
+        if runs:
+            record = Record(
+                "fig3",
+                task,
+                variant,
+                "final policy",
+                "action_norm_mean",
+                *mean_ci([final_value(m, "action_norm_mean") for m in runs]),
+                len(runs),
+            )
+            result.records.append(record)
+            result.norms[task.removeprefix("Sparse")][variant.upper()] = record
+    for (task, variant), requests in sweep.groups("fig3").items():
+        results = [r for r in (read_result(sweep.runs / q.name) for q in requests) if r]
+        if not results:
+            continue
+        metric = "success_rate" if variant == "ppo-sparse" else "action_norm_mean"
+        record = Record(
+            "fig3",
+            task,
+            variant,
+            f"{results[0]['steps']} steps",
+            metric,
+            *mean_ci([r[metric] for r in results]),
+            len(results),
+        )
+        result.records.append(record)
+        if variant == "ppo-sparse":
+            result.sparse_success[task] = record
+        else:
+            result.norms[task][PPO_LABELS[variant]] = record
+    result.norms = dict(result.norms)
+    result.tasks = sorted(result.norms, key=lambda t: task_order("Sparse" + t))
+    return result
+
+
+# ----- Fig. 4 --------------------------------------------------------------------------------
+@dataclass
+class ThresholdPoint:
+    """NN-1's final return at one threshold tau, over seeds."""
+
+    tau: float
+    record: Record
+    buffer_episodes: float
+    """The mean over seeds of the final buffer's episodes."""
+
+
+@dataclass
+class ThresholdCurve:
+    """One dense task's points, by increasing tau, and the best of them."""
+
+    task: str
+    points: list[ThresholdPoint]
+    best: Record | None
+    """The record of the point with the highest mean (one of ``points``)."""
+    paper: tuple[float, str] | None
+
+
+@dataclass
+class Fig4:
+    """NN-1's final return against the threshold, per dense task (name order)."""
+
+    curves: list[ThresholdCurve]
+    records: list[Record] = field(default_factory=list)
+
+
+def fig4(sweep: Sweep) -> Fig4 | None:
+    """Fig. 4's points and, where the paper gives one, the best tau beside its value."""
+    groups = sweep.groups("fig4")
+    if not groups:
+        return None
+    result = Fig4([])
+    for task in sorted({task for task, _ in groups}):
+        points = []
+        for (group_task, variant), requests in groups.items():
+            if group_task != task:
+                continue
+            runs = sweep.metrics_of(requests)
+            if not runs:
+                continue
+            tau = requests[0].config.threshold
+            record = Record(
+                "fig4",
+                task,
+                variant,
+                f"tau={tau:g}",
+                "final_eval_return_mean",
+                *mean_ci([final_value(m, "eval_return_mean") for m in runs]),
+                len(runs),
+            )
+            result.records.append(record)
+            buffer = float(np.mean([m[-1]["buffer_episodes"] for m in runs]))
+            points.append(ThresholdPoint(tau, record, buffer))
+        points.sort(key=lambda p: p.tau)
+        best = max(points, key=lambda p: p.record.mean).record if points else None
+        paper = paper_values.FIG4_BEST_RETURN.get(task)
+        if best is not None and paper is not None:
+            result.records.append(
+                Record(
+                    "fig4",
+                    task,
+                    best.variant,
+                    "best tau",
+                    "best_final_eval_return_mean",
+                    best.mean,
+                    best.ci_low,
+                    best.ci_high,
+                    best.seeds,
+                    paper[0],
+                    paper[1],
+                )
+            )
+        result.curves.append(ThresholdCurve(task, points, best, paper))
+    return result
+
+
+# ----- Table 1 -------------------------------------------------------------------------------
+@dataclass
+class Table1:
+    """Success of the clean Sparse Reacher policies under sticky actions, per policy."""
+
+    rows: list[tuple[str, list[Record]]]
+    """(variant, one record per ``STICKY_LEVELS``)."""
+    records: list[Record] = field(default_factory=list)
+
+
+def table1(sweep: Sweep) -> Table1 | None:
+    """Table 1 from the runs' ``sticky.json``; None when no run has one."""
+    result = Table1([])
+    for variant in ("nn1", "nn2"):
+        evaluations = []
+        for request in sweep.requests:
+            path = sweep.runs / request.name / STICKY_FILE
+            if request.sticky and request.variant == variant and path.is_file():
+                evaluations.append(
+                    {e["sticky"]: e["success_rate"] for e in json.loads(path.read_text())}
+                )
+        if not evaluations:
+            continue
+        cells = [
+            Record(
+                "table1",
+                "SparseReacher",
+                variant,
+                f"sticky={level:g}",
+                "success_rate",
+                *mean_ci([e[level] for e in evaluations]),
+                len(evaluations),
+                paper_values.TABLE1_STICKY[(variant, level)],
+                "Table 1",
+            )
+            for level in STICKY_LEVELS
+        ]
+        result.records.extend(cells)
+        result.rows.append((variant, cells))
+    return result if result.rows else None
+
+
+# ----- the policies filmed -------------------------------------------------------------------
+def best_final_policies(sweep: Sweep) -> list[RunRequest]:
+    """Per Fig. 2 task, in the paper's order, the finished seed-0 run of highest final success."""
+    best: dict[str, tuple[float, RunRequest]] = {}
+    for request in sweep.of("fig2"):
+        if request.seed != 0 or not sweep.finished(request):
+            continue
+        score = final_value(sweep.metrics(request), "eval_success_rate")
+        if request.task not in best or score > best[request.task][0]:
+            best[request.task] = (score, request)
+    return [best[task][1] for task in sorted(best, key=task_order)]
+
+
+# ----- all of them ---------------------------------------------------------------------------
+@dataclass
+class Gathered:
+    """Everything the report shows; ``records`` in ``summary.json``'s order."""
+
+    fig2: Fig2 | None
+    fig3: Fig3 | None
+    fig4: Fig4 | None
+    table1: Table1 | None
+
+    @property
+    def records(self) -> list[Record]:
+        """Every record, Fig. 2's first."""
+        parts = (self.fig2, self.fig3, self.fig4, self.table1)
+        return [record for part in parts if part is not None for record in part.records]
+
+
+def gather(sweep: Sweep) -> Gathered:
+    """The numbers of every experiment the sweep holds."""
+    return Gathered(fig2(sweep), fig3(sweep), fig4(sweep), table1(sweep))
