@@ -1,0 +1,77 @@
+"""A committed, exported sweep rebuilds its summary.json byte for byte from its files alone."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from nnpolicy.cli import main
+from nnpolicy.reproduction import reproduce
+
+sys.path.insert(0, str(Path(__file__).parent))
+from tiny import TINY  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = ROOT / "docs" / "results" / "paper"
+
+
+def in_git() -> bool:
+    return shutil.which("git") is not None and (ROOT / ".git").exists()
+
+
+def ignored(relative: list[str]) -> set[str]:
+    """Which of these repository paths ``.gitignore`` keeps out of a commit."""
+    result = subprocess.run(
+        ["git", "check-ignore", "--no-index", "--stdin"],
+        cwd=ROOT,
+        input="\n".join(relative),
+        capture_output=True,
+        text=True,
+    )
+    return set(result.stdout.split())
+
+
+def clone_of(folder: Path, target: Path, as_path: str) -> Path:
+    """Copy what a commit of ``folder`` at ``as_path`` in the repository would hold."""
+    files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
+    left_out = ignored([f"{as_path}/{f}" for f in files]) if in_git() else set()
+    for name in files:
+        if f"{as_path}/{name}" not in left_out:
+            (target / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(folder / name, target / name)
+    return target
+
+
+def test_an_exported_sweep_rebuilds_its_summary_byte_for_byte(tmp_path):
+    sweep, exported = tmp_path / "sweep", tmp_path / "exported"
+    reproduce(sweep, scale=TINY, only=("table1",), workers=1, frames=False)
+    assert main(["report", str(sweep), "--export", str(exported)]) == 0
+    summary = (exported / "summary.json").read_bytes()
+    metrics = sorted(exported.glob("runs/**/metrics.jsonl"))
+    assert len(metrics) == 4 and not list(exported.rglob("checkpoint"))
+    if in_git():  # the run files are committed with the report, the lock is not
+        as_path = "docs/results/example"
+        names = [f"{as_path}/{p.relative_to(exported).as_posix()}" for p in metrics]
+        assert ignored(names) == set()
+        assert ignored([f"{as_path}/.nnpolicy.lock", "runs/reacher/metrics.jsonl"]) == {
+            f"{as_path}/.nnpolicy.lock",
+            "runs/reacher/metrics.jsonl",
+        }
+    clone = clone_of(exported, tmp_path / "clone", "docs/results/example")
+    (clone / "summary.json").unlink()
+    assert main(["report", str(clone), "--no-frames"]) == 0
+    assert (clone / "summary.json").read_bytes() == summary
+    assert main(["report", str(exported), "--no-frames"]) == 0  # and in place
+    assert (exported / "summary.json").read_bytes() == summary
+
+
+@pytest.mark.skipif(
+    not (PAPER / "runs").is_dir(), reason="the committed report holds no run files yet"
+)
+def test_the_committed_paper_report_rebuilds_byte_for_byte(tmp_path):
+    committed = (PAPER / "summary.json").read_bytes()
+    clone = clone_of(PAPER, tmp_path / "paper", "docs/results/paper")
+    assert main(["report", str(clone), "--no-frames"]) == 0
+    assert (clone / "summary.json").read_bytes() == committed
