@@ -522,12 +522,21 @@ def cmd_diagnose(args: argparse.Namespace) -> None:
 
 
 def cmd_ablate(args: argparse.Namespace) -> None:
-    """Run the ablation study and write its report."""
-    from nnpolicy.analysis.ablation_report import write_diagnoses, write_study_report
+    """Run the ablation study and write its report (or rebuild the report from its files)."""
+    from nnpolicy.analysis.ablation_report import (
+        export_study,
+        rebuild_study,
+        write_diagnoses,
+        write_study_report,
+    )
     from nnpolicy.experiments.ablations import FULL_STUDY, QUICK_STUDY, run_study
 
     study = QUICK_STUDY if args.quick else FULL_STUDY
     out = _folder(args.out, "--out")
+    command = "nnpolicy ablate" + (" --quick" if args.quick else "") + f" --out {args.out}"
+    if args.rebuild:
+        console.print(f"report: {rebuild_study(out, study, command + ' --rebuild')}")
+        return
     with Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -545,8 +554,11 @@ def cmd_ablate(args: argparse.Namespace) -> None:
             on_done=lambda request: progress.advance(bar),
         )
     write_diagnoses(out, study)
-    command = "nnpolicy ablate" + (" --quick" if args.quick else "") + f" --out {args.out}"
-    console.print(f"report: {write_study_report(out, study, command)}")
+    if args.export:
+        command += f" --export {args.export}"
+        console.print(f"report: {export_study(out, Path(args.export), study, command)}")
+    else:
+        console.print(f"report: {write_study_report(out, study, command)}")
 
 
 def _add_study_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -569,6 +581,16 @@ def _add_study_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore
     ablate.add_argument("--out", required=True, help="study folder (runs/, figures, report)")
     ablate.add_argument("--quick", action="store_true", help="2 seeds, 3 short iterations")
     ablate.add_argument("--workers", type=int, default=2, help="runs at a time")
+    ablate.add_argument(
+        "--export",
+        default=None,
+        help="then copy the plain results (no checkpoints) here and write the report there",
+    )
+    ablate.add_argument(
+        "--rebuild",
+        action="store_true",
+        help="only write the report of --out again from its files (an exported copy too)",
+    )
     ablate.set_defaults(func=cmd_ablate)
 
 

@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 
@@ -44,6 +46,12 @@ def test_a_small_study_end_to_end(tmp_path):
         write_study_report(tmp_path, study, "test")
     requests = run_study(tmp_path, study, workers=1)
     assert len(requests) == 4
+    # a plan written before a setting existed still matches: the setting reads as its default
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    for record in plan:
+        del record["config"]["key_scale"]
+    (tmp_path / "plan.json").write_text(json.dumps(plan))
+    assert run_study(tmp_path, study, workers=1) == requests
     assert [p.name for p in write_diagnoses(tmp_path, study)] == ["diagnosis_PointMass_nn1.png"]
     report = write_study_report(tmp_path, study, "nnpolicy ablate --test").read_text()
     assert "**Diagnosis** of the default run of seed 0" in report

@@ -16,6 +16,7 @@ from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.backends import (
     check_workers,
     is_done,
+    request_from_record,
     request_record,
     run_requests,
     write_plan,
@@ -39,8 +40,11 @@ def check_compatible(folder: Path, requests: list[RunRequest], force: bool) -> N
     if not path.is_file():
         return
     try:
-        old = {r["name"]: r for r in json.loads(path.read_text())}
-    except (json.JSONDecodeError, KeyError, TypeError):
+        # through the request type, so that a setting added since reads as its default
+        old = {
+            r["name"]: request_record(request_from_record(r)) for r in json.loads(path.read_text())
+        }
+    except (json.JSONDecodeError, KeyError, TypeError, NNPolicyError):
         raise NNPolicyError(f"{path} is damaged; remove it or use another --out") from None
     clashes = [
         request.name
