@@ -139,7 +139,10 @@ def learn(
         train = run_episodes(
             policy, c.train_episodes, TRAIN, iteration, explore=True, on_episodes=on_episodes
         )
-        result = _evaluate(policy, c.eval_episodes, EVALUATE, iteration, on_episodes=on_episodes)
+        evaluation = run_episodes(
+            policy, c.eval_episodes, EVALUATE, iteration, explore=False, on_episodes=on_episodes
+        )
+        result = summary(evaluation, c.threshold)
         policy.iterations_done += 1
         metrics = {
             "iteration": policy.iterations_done,
@@ -169,26 +172,23 @@ def evaluate(policy: NNPolicy, episodes: int = 100, sticky: float = 0.0) -> Eval
         policy.make_env(sticky=sticky) for _ in range(min(episodes, policy.config.batch_episodes))
     ]
     steps_before = policy.eval_env_steps
-    result = _evaluate(policy, int(episodes), EVALUATE_SAVED, 0, envs=envs)
+    result = summary(
+        run_episodes(policy, int(episodes), EVALUATE_SAVED, 0, explore=False, envs=envs),
+        policy.config.threshold,
+    )
     policy.eval_env_steps = steps_before  # steps of the protocol's evaluations only
     return result
 
 
-def _evaluate(
-    policy: NNPolicy,
-    count: int,
-    phase: int,
-    iteration: int,
-    envs: list[gym.Env[np.ndarray, np.ndarray]] | None = None,
-    on_episodes: Callable[[int], None] | None = None,
-) -> EvaluationResult:
-    if count == 0:
+def summary(episodes: list[Episode], threshold: float) -> EvaluationResult:
+    """Success rate (return >= ``threshold``), mean return and mean action norm of ``episodes``.
+
+    NaN for no episodes (an iteration with ``eval_episodes`` 0).
+    """
+    if not episodes:
         return EvaluationResult(float("nan"), float("nan"), float("nan"), 0, 0)
-    episodes = run_episodes(
-        policy, count, phase, iteration, explore=False, envs=envs, on_episodes=on_episodes
-    )
     return EvaluationResult(
-        success_rate=success_rate(episodes, policy.config.threshold),
+        success_rate=success_rate(episodes, threshold),
         return_mean=float(np.mean([e.total_return for e in episodes])),
         action_norm_mean=float(np.mean([e.action_norm for e in episodes])),
         episodes=len(episodes),
