@@ -3,8 +3,8 @@
 A line ``<!-- help: nnpolicy train -->`` in a page becomes the output of
 ``nnpolicy train --help``, taken from the parser that the command itself uses. A line
 ``<!-- api: nnpolicy.policies config base -->`` becomes an API section (mkdocstrings' ``:::``)
-for every module of the package (not its subpackages): the named ones first, then the others in alphabetical order,
-so that a new module appears without being listed.
+for every module of the package (not its subpackages): the named ones first, then the others
+in alphabetical order, so that a new module appears without being listed.
 """
 
 from __future__ import annotations
