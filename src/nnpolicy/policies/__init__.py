@@ -1,6 +1,6 @@
 """The two nearest-neighbour policies of the paper, and what they share."""
 
-from nnpolicy.policies.base import NNPolicy
+from nnpolicy.policies.base import NNPolicy, PredictState
 from nnpolicy.policies.buffer import Buffer
 from nnpolicy.policies.config import NNConfig
 from nnpolicy.policies.nn1 import NN1
@@ -18,5 +18,6 @@ __all__ = [
     "EvaluationResult",
     "NNConfig",
     "NNPolicy",
+    "PredictState",
     "state_histories",
 ]
