@@ -36,7 +36,7 @@ def test_a_small_study_end_to_end(tmp_path):
         seeds=2,
         iterations={("PointMass", "nn1"): 3},
         ablations=(
-            Ablation("PointMass", "nn1", "default", "the defaults"),
+            Ablation("PointMass", "nn1", "default", "the defaults", iterations=4),
             Ablation("PointMass", "nn1", "gaussian", "Gaussian noise", {"noise": "gaussian"}),
         ),
         train_episodes=30,
@@ -55,6 +55,7 @@ def test_a_small_study_end_to_end(tmp_path):
     assert [p.name for p in write_diagnoses(tmp_path, study)] == ["diagnosis_PointMass_nn1.png"]
     report = write_study_report(tmp_path, study, "nnpolicy ablate --test").read_text()
     assert "**Diagnosis** of the default run of seed 0" in report
+    assert "The default ran on to iteration 4" in report
     assert "| gaussian | Gaussian noise |" in report
     assert (tmp_path / "figures" / "ablation_PointMass_nn1.png").is_file()
     exported = export_study(tmp_path, tmp_path / "exported", study, "cmd")

@@ -70,10 +70,9 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
     for (task, policy), variants in sorted(groups.items()):
         curves: dict[str, list[list[float]]] = {}
         for variant, requests in variants.items():
-            rows = [
-                read_metrics(out / "runs" / r.name) for r in sorted(requests, key=lambda r: r.seed)
-            ]
-            if all(len(r) >= study.iterations[(task, policy)] for r in rows):
+            ordered = sorted(requests, key=lambda r: r.seed)
+            rows = [read_metrics(out / "runs" / r.name) for r in ordered]
+            if all(len(run) >= r.iterations for run, r in zip(rows, ordered, strict=True)):
                 curves[variant] = [[row["eval_success_rate"] for row in run] for run in rows]
         if "default" not in curves:
             continue
@@ -88,12 +87,21 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
             "| flat |",
             "|---|---|---|---|---|---|---|",
         ]
-        base = [final_value_of(curve) for curve in curves["default"]]
+        length = study.iterations[(task, policy)]  # where every variant is compared
+        longest = max(len(c) for runs in curves.values() for c in runs)
+        if longest > length:
+            lines += [
+                f"The default ran on to iteration {longest}, to see where its curve flattens; "
+                f"*final*, *vs default* and *best* compare every variant at iteration {length}, "
+                "*gain* and *flat* read each run's whole curve.",
+                "",
+            ]
+        base = [final_value_of(curve[:length]) for curve in curves["default"]]
         questions = {
             a.variant: a.question for a in study.ablations if (a.task, a.policy) == (task, policy)
         }
         for variant, runs in curves.items():
-            finals = [final_value_of(curve) for curve in runs]
+            finals = [final_value_of(curve[:length]) for curve in runs]
             gains = [flatness(curve) for curve in runs]
             difference = (
                 "—"
@@ -106,7 +114,7 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
                 mean, low, high = mean_ci(gains)
                 gain_text = f"{mean:+.3f} [{low:+.3f}, {high:+.3f}]"
                 flat = "yes" if abs(mean) < FLAT_GAIN and low <= 0.0 <= high else "no"
-            best = [float(max(curve)) for curve in runs]
+            best = [float(max(curve[:length])) for curve in runs]
             lines.append(
                 f"| {variant} | {questions[variant]} | {_interval(finals)} | {difference} | "
                 f"{_interval(best)} | {gain_text} | {flat} |"

@@ -30,6 +30,9 @@ class Ablation:
     overrides: dict[str, Any] = field(default_factory=dict)
     """``NNConfig`` fields that differ from the defaults."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    iterations: int | None = None
+    """Run longer than the group's iterations (to see where a curve flattens); the comparison
+    with the default is made at the group's iterations."""
 
 
 @dataclass(frozen=True)
@@ -81,7 +84,7 @@ ABLATIONS: tuple[Ablation, ...] = (
     ),
     Ablation("SparseReacher", "nn2", "history1", "the current observation only", {"history": 1}),
     Ablation("SparseReacher", "nn2", "history8", "eight observations", {"history": 8}),
-    Ablation("SparseHalfCheetah", "nn1", "default", "the protocol as reproduced"),
+    Ablation("SparseHalfCheetah", "nn1", "default", "the protocol as reproduced", iterations=30),
     Ablation(
         "SparseHalfCheetah",
         "nn1",
@@ -142,7 +145,7 @@ def study_requests(study: Study) -> list[RunRequest]:
                     env_id=f"nnpolicy/{ablation.task}-v0",
                     policy=ablation.policy,
                     config=config,
-                    iterations=study.iterations[key],
+                    iterations=ablation.iterations or study.iterations[key],
                     env_kwargs=dict(ablation.env_kwargs),
                 )
             )

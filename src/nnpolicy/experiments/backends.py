@@ -25,7 +25,7 @@ from nnpolicy.experiments.run_folder import (
     read_metrics,
 )
 from nnpolicy.experiments.suite import RunRequest
-from nnpolicy.files import write_json_atomic, write_text_atomic
+from nnpolicy.files import remove, write_json_atomic, write_text_atomic
 from nnpolicy.policies import NNPolicy
 from nnpolicy.validation import Field, check_value
 
@@ -52,7 +52,7 @@ def is_done(request: RunRequest, folder: Path, *, checkpoint: bool = True) -> bo
     if request.sticky and not (folder / STICKY_FILE).is_file():
         return False
     if checkpoint:
-        return is_finished(folder)
+        return is_finished(folder, request.iterations)
     return folder.is_dir() and len(read_metrics(folder)) >= request.iterations
 
 
@@ -77,6 +77,8 @@ def execute(request: RunRequest, folder: str) -> str:
     )
     resume = (path / "config.json").is_file()
     with open_run(path, spec, resume=resume, force=False) as run:
+        if run.policy.iterations_done < run.spec.iterations:
+            remove(path / STICKY_FILE)  # it judged a policy that is about to learn more
         policy = continue_training(run)
         if request.sticky:
             # the saved policy, as a user would evaluate it, not the live one

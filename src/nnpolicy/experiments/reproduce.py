@@ -31,7 +31,9 @@ from nnpolicy.experiments.suite import EXPERIMENTS, FULL, QUICK, RunRequest, Sca
 from nnpolicy.files import locked, write_json_atomic
 
 PLAN_FILE = "plan.json"
-TRAINING_FIELDS = ("env_id", "policy", "iterations", "ppo_steps", "env_kwargs", "config")
+TRAINING_FIELDS = ("env_id", "policy", "ppo_steps", "env_kwargs", "config")
+"""What makes a run another run. Not its iterations: an iteration's episodes depend only on the
+seed and their place, so asking for more iterations continues a run, and fewer reads its start."""
 
 
 def check_compatible(folder: Path, requests: list[RunRequest], force: bool) -> None:

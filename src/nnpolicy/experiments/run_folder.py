@@ -200,14 +200,14 @@ def write_metrics(folder: Path, rows: list[dict[str, float]]) -> None:
     write_text_atomic(folder / METRICS_CSV, _csv_view(rows))
 
 
-def is_finished(folder: Path) -> bool:
-    """Whether ``folder`` holds a run that did all its iterations."""
+def is_finished(folder: Path, iterations: int = 0) -> bool:
+    """Whether ``folder`` holds a run that did all its iterations, and at least ``iterations``."""
     try:
         spec = read_spec(folder)
         done = _checkpoint_iterations(folder)
     except NNPolicyError:
         return False
-    return done is not None and done >= spec.iterations
+    return done is not None and done >= max(spec.iterations, iterations)
 
 
 def is_run_folder(folder: Path) -> bool:
