@@ -73,7 +73,10 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
             ordered = sorted(requests, key=lambda r: r.seed)
             rows = [read_metrics(out / "runs" / r.name) for r in ordered]
             if all(len(run) >= r.iterations for run, r in zip(rows, ordered, strict=True)):
-                curves[variant] = [[row["eval_success_rate"] for row in run] for run in rows]
+                common = min(len(run) for run in rows)  # seeds compared over the same iterations
+                curves[variant] = [
+                    [row["eval_success_rate"] for row in run[:common]] for run in rows
+                ]
         if "default" not in curves:
             continue
         found = True
