@@ -29,15 +29,15 @@ from nnpolicy.analysis.stats import (
 from nnpolicy.experiments.backends import STICKY_FILE, is_done
 from nnpolicy.experiments.parametric import read_result
 from nnpolicy.experiments.run_folder import read_metrics
-from nnpolicy.experiments.suite import STICKY_LEVELS, RunRequest
+from nnpolicy.experiments.suite import FIG2_TASKS, STICKY_LEVELS, RunRequest
 
 REACH_LEVELS = (0.5, 0.9)
 """Success levels whose first iteration Fig. 2's table reports."""
 FIG3_LABELS = ("NN1", "NN2", "PPO, penalty", "PPO, no penalty")
 """Fig. 3's bars, in their order."""
 PPO_LABELS = {"ppo-penalty": "PPO, penalty", "ppo-no-penalty": "PPO, no penalty"}
-ORDER = ("Reacher", "HalfCheetah", "CartpoleSwingup", "DoublePendulum", "MountainCar")
-"""The paper's order of the tasks."""
+ORDER = tuple(task.removeprefix("Sparse") for task in FIG2_TASKS)
+"""The paper's order of the tasks (the registry's, as the suite runs them)."""
 
 
 def task_order(task: str) -> int:
