@@ -106,3 +106,15 @@ def test_a_saved_inverted_file_answers_as_the_live_one():
         assert "keys" in str(error)
     else:
         raise AssertionError("restoring onto other keys was accepted")
+
+
+def test_a_saved_index_of_keys_with_large_and_small_numbers_restores():
+    # like NN-2's histories: joint velocities near 100 beside angles near 0.2
+    keys = manifold_keys(12_000, dim=20, seed=5) * np.array([100.0] * 4 + [0.2] * 16)
+    live = AutoIndex(20, switch_at=1_000)
+    live.add(keys)
+    numbers, data = live.state()
+    restored = AutoIndex(20, switch_at=1_000)
+    restored.restore(numbers, data, keys)
+    queries = keys[::97] + 0.01
+    assert np.array_equal(live.search(queries)[1], restored.search(queries)[1])

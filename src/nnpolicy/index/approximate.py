@@ -255,7 +255,10 @@ class AutoIndex:
         sample = np.unique(np.linspace(0, len(keys) - 1, min(len(keys), 64)).astype(np.int64))
         stored = ivf._index.reconstruct_batch(sample + ivf._removed)
         expected = as_keys(keys[sample], self.dim)
-        if not np.allclose(stored, expected, rtol=2e-3, atol=1e-3):
+        # Cells store each key's residual from its centroid in 16 bits: the rounding scales with
+        # the whole key (a velocity of 100 beside an angle of 0.2), so compare keys, not numbers.
+        error = np.linalg.norm(stored - expected, axis=1)
+        if np.any(error > 2e-3 * np.linalg.norm(expected, axis=1) + 1e-3):
             raise ValueError("the saved index does not hold the buffer's keys")
         self._ivf, self._exact = ivf, None
         self._trained_at = int(numbers["trained_at"])
