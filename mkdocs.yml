@@ -7,6 +7,7 @@ hooks:
   - scripts/docs_hooks.py
 exclude_docs: |
   /results/paper/runs/
+  /results/ablations/runs/
 theme:
   name: material
   features:
@@ -22,6 +23,7 @@ nav:
   - Reproducing the paper: reproducing.md
   - Results: results.md
   - The full report: results/paper/report.md
+  - The ablation study: results/ablations/ablations.md
   - Speed: speed.md
   - API:
       - nnpolicy.policies: api/policies.md

@@ -81,24 +81,28 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
             continue
         found = True
         paper = paper_values.FIG2_FINAL_SUCCESS.get((task, policy))
+        length = study.iterations[(task, policy)]  # where every variant is compared
+        longest = max(len(c) for runs in curves.values() for c in runs)
         lines += [
-            f"## {task}, {policy.upper()} ({study.iterations[(task, policy)]} iterations)",
+            f"## {task}, {policy.upper()} ({length} iterations)",
             "",
             f"The paper: {paper[0]:.2f} ({paper[1]})." if paper else "",
             "",
+        ]
+        if longest > length:
+            at_end = [final_value_of(curve) for curve in curves["default"]]
+            lines += [
+                f"The default ran on to iteration {longest}, to see where its curve flattens "
+                f"(its final there: {_interval(at_end)}); *final*, *vs default* and *best* "
+                f"compare every variant at iteration {length}, *gain* and *flat* read each "
+                "run's whole curve.",
+                "",
+            ]
+        lines += [
             "| variant | what changes | final | vs default | best single evaluation | gain, last 5 "
             "| flat |",
             "|---|---|---|---|---|---|---|",
         ]
-        length = study.iterations[(task, policy)]  # where every variant is compared
-        longest = max(len(c) for runs in curves.values() for c in runs)
-        if longest > length:
-            lines += [
-                f"The default ran on to iteration {longest}, to see where its curve flattens; "
-                f"*final*, *vs default* and *best* compare every variant at iteration {length}, "
-                "*gain* and *flat* read each run's whole curve.",
-                "",
-            ]
         base = [final_value_of(curve[:length]) for curve in curves["default"]]
         questions = {
             a.variant: a.question for a in study.ablations if (a.task, a.policy) == (task, policy)
@@ -161,7 +165,8 @@ def write_diagnoses(out: Path, study: Study) -> list[Path]:
         diagnosis = diagnose(policy, DIAGNOSIS_EPISODES)
         name = _diagnosis_name(request.task, request.policy)
         (out / "diagnoses").mkdir(parents=True, exist_ok=True)
-        write_json_atomic(out / "diagnoses" / f"{name}.json", diagnosis.summary())
+        summary = {**diagnosis.summary(), "iterations": policy.iterations_done}
+        write_json_atomic(out / "diagnoses" / f"{name}.json", summary)
         written.append(plot_diagnosis(diagnosis, out / "figures" / f"{name}.png"))
     return written
 
@@ -194,7 +199,7 @@ def _diagnosis_lines(out: Path, task: str, policy: str, study: Study) -> list[st
     top = sorted(range(len(shares)), key=lambda i: -shares[i])[:4]
     what = "drift from the stored episode's state" if policy == "nn1" else "distance to the key"
     lines = [
-        f"**Diagnosis** of the default run of seed 0 after {study.iterations[(task, policy)]} "
+        f"**Diagnosis** of the default run of seed 0 after {summary['iterations']} "
         f"iterations, on {summary['episodes']} evaluation episodes (success "
         f"{summary['success_rate']:.2f}): success by key-distance quartile, nearest first: "
         f"{quartiles}; by the retrieved memory's stored return (tercile, lowest first): "
