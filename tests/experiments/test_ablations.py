@@ -1,4 +1,5 @@
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -67,3 +68,17 @@ def test_a_small_study_end_to_end(tmp_path):
         [r["eval_success_rate"] for r in read_metrics(tmp_path / "runs" / requests[0].name)[-3:]]
     )
     assert 0.0 <= final <= 1.0
+
+
+COMMITTED = Path(__file__).resolve().parents[2] / "docs" / "results" / "ablations"
+
+
+@pytest.mark.skipif(not (COMMITTED / "plan.json").is_file(), reason="no committed study")
+def test_the_committed_study_rebuilds_byte_for_byte(tmp_path):
+    import shutil
+
+    copy = tmp_path / "ablations"
+    shutil.copytree(COMMITTED, copy)
+    before = (copy / "ablations.md").read_bytes()
+    rebuild_study(copy, FULL_STUDY, "a command that is not recorded")
+    assert (copy / "ablations.md").read_bytes() == before

@@ -7,6 +7,7 @@ default, and whether the curve has flattened.
 
 from __future__ import annotations
 
+import json
 from collections import defaultdict
 from pathlib import Path
 
@@ -19,8 +20,10 @@ from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.ablations import Study, study_requests
 from nnpolicy.experiments.run_folder import read_metrics
 from nnpolicy.experiments.suite import RunRequest
-from nnpolicy.files import write_text_atomic
+from nnpolicy.files import write_json_atomic, write_text_atomic
 
+STUDY_FILE = "study.json"
+"""The command that made the study; a rebuild names it again."""
 FLAT_WINDOW = 5
 """A curve is flat when its last ``FLAT_WINDOW`` iterations gain less than ``FLAT_GAIN`` over the
 ``FLAT_WINDOW`` before them (mean over seeds, with the interval including no gain)."""
@@ -134,6 +137,7 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
         raise NNPolicyError(f"{out} holds no finished default run; nothing to report")
     path = out / "ablations.md"
     write_text_atomic(path, "\n".join(lines) + "\n")
+    write_json_atomic(out / STUDY_FILE, {"command": command})
     return path
 
 
@@ -152,7 +156,6 @@ def write_diagnoses(out: Path, study: Study) -> list[Path]:
     """
     from nnpolicy.analysis.diagnostics import diagnose, plot_diagnosis
     from nnpolicy.experiments.run_folder import CHECKPOINT
-    from nnpolicy.files import write_json_atomic
     from nnpolicy.policies import NNPolicy
 
     written = []
@@ -172,8 +175,6 @@ def write_diagnoses(out: Path, study: Study) -> list[Path]:
 
 
 def _diagnosis_lines(out: Path, task: str, policy: str, study: Study) -> list[str]:
-    import json
-
     name = _diagnosis_name(task, policy)
     path = out / "diagnoses" / f"{name}.json"
     if not path.is_file():
@@ -280,5 +281,11 @@ def rebuild_study(folder: Path, study: Study, command: str) -> Path:
 
     if not (folder / "plan.json").is_file():
         raise NNPolicyError(f"{folder} is not a study folder: it has no plan.json")
+    recorded = folder / STUDY_FILE
+    if recorded.is_file():  # the command that made the study, not the one that rebuilds it
+        try:
+            command = str(json.loads(recorded.read_text())["command"])
+        except (json.JSONDecodeError, KeyError, TypeError):
+            raise NNPolicyError(f"{recorded} is damaged; remove it to rebuild") from None
     with locked(folder):
         return write_study_report(folder, study, command)
