@@ -44,6 +44,7 @@ from nnpolicy.files import (
     FolderLock,
     append_line,
     is_locked,
+    locked,
     remove_partials,
     sync_folder,
     write_json_atomic,
@@ -454,11 +455,8 @@ def append_evaluations(folder: Path, records: list[dict[str, Any]]) -> None:
 def locked_run(folder: Path) -> Iterator[Path]:
     """Hold a run folder's lock (for commands that add to a finished run)."""
     read_spec(folder)
-    lock = FolderLock(folder).acquire()
-    try:
+    with locked(folder):
         yield folder
-    finally:
-        lock.release()
 
 
 __all__ = [
