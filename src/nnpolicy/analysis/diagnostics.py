@@ -27,7 +27,7 @@ from matplotlib.figure import Figure
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NNPolicy
 from nnpolicy.policies.nn2 import state_histories
-from nnpolicy.rollout.episodes import EVALUATE_SAVED
+from nnpolicy.policies.protocol import evaluation_episodes
 from nnpolicy.validation import POSITIVE, check_value
 
 DRIFT_FRACTIONS = (0.1, 0.25, 0.5, 0.75, 1.0)
@@ -127,10 +127,7 @@ def diagnose(policy: NNPolicy, episodes: int = 200) -> Diagnosis:
     check_value(episodes, POSITIVE, "episodes")
     if len(policy.index) == 0:
         raise NNPolicyError("the policy's buffer is empty: there is no retrieval to diagnose")
-    envs = [policy.make_env() for _ in range(min(episodes, policy.config.batch_episodes))]
-    steps_before = policy.eval_env_steps
-    ran = policy.run_episodes(episodes, EVALUATE_SAVED, 0, explore=False, envs=envs)
-    policy.eval_env_steps = steps_before
+    ran = evaluation_episodes(policy, episodes)
     if policy.kind == "nn1":
         return _diagnose_nn1(policy, ran)
     return _diagnose_nn2(policy, ran)

@@ -166,18 +166,22 @@ def evaluate(policy: NNPolicy, episodes: int = 100, sticky: float = 0.0) -> Eval
 
     Episodes are drawn from a stream of their own, so repeated calls agree.
     """
+    return summary(evaluation_episodes(policy, episodes, sticky), policy.config.threshold)
+
+
+def evaluation_episodes(
+    policy: NNPolicy, episodes: int = 100, sticky: float = 0.0
+) -> list[Episode]:
+    """The episodes ``evaluate`` runs (noise off, buffer frozen), not counted as experience."""
     check_value(episodes, POSITIVE, "episodes")
     check_value(sticky, PROBABILITY, "sticky")
     envs = [
         policy.make_env(sticky=sticky) for _ in range(min(episodes, policy.config.batch_episodes))
     ]
     steps_before = policy.eval_env_steps
-    result = summary(
-        run_episodes(policy, int(episodes), EVALUATE_SAVED, 0, explore=False, envs=envs),
-        policy.config.threshold,
-    )
+    ran = run_episodes(policy, int(episodes), EVALUATE_SAVED, 0, explore=False, envs=envs)
     policy.eval_env_steps = steps_before  # steps of the protocol's evaluations only
-    return result
+    return ran
 
 
 def summary(episodes: list[Episode], threshold: float) -> EvaluationResult:
