@@ -248,13 +248,22 @@ def check_out(folder: Path) -> None:
 class Run:
     """An open run folder: its spec, its policy, and the lock held while it is written."""
 
-    def __init__(self, folder: Path, spec: RunSpec, policy: NNPolicy, lock: FolderLock):
+    def __init__(
+        self,
+        folder: Path,
+        spec: RunSpec,
+        policy: NNPolicy,
+        lock: FolderLock,
+        rows: list[dict[str, float]],
+    ):
         self.folder, self.spec, self.policy, self._lock = folder, spec, policy, lock
+        self._rows = list(rows)  # what metrics.jsonl holds, kept to redraw metrics.csv
 
     def record(self, metrics: dict[str, float]) -> None:
         """Keep one finished iteration: its metrics row first, then the checkpoint."""
         append_line(self.folder / METRICS_JSONL, json.dumps(metrics))
-        write_text_atomic(self.folder / METRICS_CSV, _csv_view(_read_rows(self.folder)))
+        self._rows.append(json.loads(json.dumps(metrics)))  # as a reader of the file gets it
+        write_text_atomic(self.folder / METRICS_CSV, _csv_view(self._rows))
         self.policy.save(self.folder / CHECKPOINT)
 
     def close(self) -> None:
@@ -356,7 +365,7 @@ def _reopen(folder: Path, spec: RunSpec, explicit: Collection[str] = ()) -> Run:
     except BaseException:
         lock.release()
         raise
-    return Run(folder, stored, policy, lock)
+    return Run(folder, stored, policy, lock, rows)
 
 
 def _clean_leftovers(folder: Path) -> None:
@@ -407,7 +416,7 @@ def _create(folder: Path, spec: RunSpec, *, replace_existing: bool) -> Run:
         if old_lock is not None:
             old_lock.release()
     lock.folder = folder
-    return Run(folder, spec, policy, lock)
+    return Run(folder, spec, policy, lock, [])
 
 
 def continue_training(
