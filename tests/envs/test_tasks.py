@@ -109,6 +109,98 @@ def test_dense_variants_give_gymnasiums_reward():
         )
 
 
+BOX2D_PAIRS = [
+    ("nnpolicy/SparseCartpoleSwingup-v0", "nnpolicy/DenseCartpoleSwingup-v0"),
+    ("nnpolicy/SparseDoublePendulum-v0", "nnpolicy/DenseDoublePendulum-v0"),
+    ("nnpolicy/SparseMountainCar-v0", "nnpolicy/DenseMountainCar-v0"),
+]
+
+
+def transitions(env, seed, steps, action_seed=0):
+    """Each step's (observation, reward, terminated, info) of a random episode."""
+    rng = np.random.default_rng(action_seed)
+    env.reset(seed=seed)
+    out = []
+    for _ in range(steps):
+        observation, reward, terminated, truncated, info = env.step(
+            rng.uniform(-1, 1, size=env.action_space.shape)
+        )
+        out.append((observation, reward, terminated, info))
+        if terminated or truncated:
+            break
+    return out
+
+
+@pytest.mark.parametrize(("sparse_id", "dense_id"), BOX2D_PAIRS)
+def test_box2d_dense_variant_changes_only_the_reward(sparse_id, dense_id):
+    for seed in range(3):
+        sparse = transitions(gym.make(sparse_id), seed, 200, action_seed=seed)
+        dense = transitions(gym.make(dense_id), seed, 200, action_seed=seed)
+        assert len(sparse) == len(dense)
+        for (o1, r1, t1, i1), (o2, r2, t2, i2) in zip(sparse, dense, strict=True):
+            assert np.array_equal(o1, o2) and t1 == t2 and i1 == i2
+            assert r1 == float(i1["is_success"])  # the sparse reward is the success
+            assert isinstance(r2, float)
+        assert any(r != float(i["is_success"]) for _, r, _, i in dense)
+
+
+def test_dense_cartpole_reward_is_the_cosine_of_the_pole_angle():
+    env = gym.make("nnpolicy/DenseCartpoleSwingup-v0")
+    for seed in range(5):
+        steps = transitions(env, seed, 500, action_seed=seed)
+        for observation, reward, terminated, _ in steps:
+            assert reward == (-100.0 if terminated else math.cos(observation[2]))
+
+
+def test_dense_cartpole_leaving_the_track_costs_one_hundred():
+    env = gym.make("nnpolicy/DenseCartpoleSwingup-v0")
+    env.reset(seed=0)
+    for _ in range(500):
+        observation, reward, terminated, truncated, info = env.step(np.ones(1))
+        if terminated or truncated:
+            break
+    assert terminated and observation[0] > 3.0
+    assert reward == -100.0 and info["is_success"] is False
+
+
+def test_dense_double_pendulum_reward_is_minus_the_tip_distance():
+    env = gym.make("nnpolicy/DenseDoublePendulum-v0")
+    base = env.unwrapped
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        env.reset(seed=seed)
+        rewards, distances = [], []
+        for _ in range(500):
+            observation, reward, terminated, truncated, _ = env.step(rng.uniform(-1, 1, size=1))
+            tip = base.link2.GetWorldPoint((0.0, -1.0))
+            assert reward == -math.hypot(tip[0], tip[1] - 2.0)
+            s1, c1, _, s2, c2, _ = observation
+            rewards.append(reward)
+            distances.append(math.hypot(s1 + s2, -c1 - c2 - 2.0))  # links 1 long, 0 hanging down
+            if terminated or truncated:
+                break
+        # the same from the observed angles, up to the joints' softness (a few millimetres)
+        assert np.allclose(rewards, -np.array(distances), atol=1e-2)
+        assert min(rewards) < -3.0 and max(rewards) > -1.0  # hanging down, then near the target
+
+
+def test_dense_mountain_car_reward_is_minus_one_plus_the_height():
+    env = gym.make("nnpolicy/DenseMountainCar-v0")
+    base = env.unwrapped
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        observation, _ = env.reset(seed=seed)
+        while True:
+            push = rng.uniform(-1, 1) if seed % 2 else math.copysign(1.0, observation[1])
+            observation, reward, terminated, truncated, _ = env.step(np.array([push]))
+            height = base.cart.position[1]
+            assert reward == -1.0 + height
+            floor = 1.0 + math.sin((observation[0] / 2 - 0.5) * math.pi)  # the valley under x
+            assert 0.1 < height - floor < 0.25  # the cart's origin rides just above it
+            if terminated or truncated:
+                break
+
+
 def test_half_cheetah_rewards_the_torso_past_five():
     env = gym.make("nnpolicy/SparseHalfCheetah-v0")
     env.reset(seed=0)

@@ -1,4 +1,4 @@
-"""What the three Box2D tasks share: world stepping, action checks, sparse reward, drawing.
+"""What the three Box2D tasks share: world stepping, action checks, rewards, drawing.
 
 Each task rebuilds its world on every reset, so that no cached contact or warm-start impulse of
 an earlier episode can leak into the next one: the same seed then gives the same episode, bit
@@ -22,10 +22,12 @@ Colour = tuple[int, int, int]
 
 
 class Box2DTask(gym.Env[np.ndarray, np.ndarray]):
-    """A sparse-reward task on a Box2D world, in the manner of rllab's ``Box2DEnv``.
+    """A task on a Box2D world, in the manner of rllab's ``Box2DEnv``.
 
     Subclasses build the world, set the random start state, apply the (physical) control and
-    state the success and termination conditions; this class does the rest.
+    state the success and termination conditions and the dense reward; this class does the rest.
+    The reward is the sparse success (1.0 or 0.0) when ``sparse`` (the default), else the task's
+    dense reward; ``info["is_success"]`` is the sparse success either way.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 20}
@@ -38,10 +40,18 @@ class Box2DTask(gym.Env[np.ndarray, np.ndarray]):
     #: World rectangle (x_min, x_max, y_min, y_max) drawn by ``render``.
     view: ClassVar[tuple[float, float, float, float]]
 
-    def __init__(self, render_mode: str | None = None, width: int = 400, height: int = 300):
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        width: int = 400,
+        height: int = 300,
+        *,
+        sparse: bool = True,
+    ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
+        self.sparse = sparse
         self.width, self.height = width, height
         self.metadata = {**type(self).metadata, "render_fps": self._render_fps()}
         self.world = self._new_world()
@@ -77,6 +87,10 @@ class Box2DTask(gym.Env[np.ndarray, np.ndarray]):
     def _is_success(self) -> bool:
         """Whether the success condition holds now."""
 
+    @abstractmethod
+    def _dense_reward(self) -> float:
+        """The dense reward of the step that has just ended (``sparse=False``)."""
+
     def _is_terminated(self) -> bool:
         return False
 
@@ -107,9 +121,10 @@ class Box2DTask(gym.Env[np.ndarray, np.ndarray]):
             self._apply_control(action)
             self.world.Step(self.time_step, self.velocity_iterations, self.position_iterations)
         success = self._is_success()
+        reward = float(success) if self.sparse else float(self._dense_reward())
         return (
             self._observation(),
-            float(success),
+            reward,
             self._is_terminated(),
             False,
             {"is_success": success},

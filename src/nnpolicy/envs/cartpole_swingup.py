@@ -1,4 +1,4 @@
-"""Sparse Cartpole Swing-up on Box2D, rebuilt from rllab's ``CartpoleSwingupEnv``."""
+"""Cartpole Swing-up on Box2D, rebuilt from rllab's ``CartpoleSwingupEnv``: sparse or dense."""
 
 from __future__ import annotations
 
@@ -22,6 +22,7 @@ POLE_WIDTH = 0.1
 MAX_FORCE = 10.0
 TRACK_LIMIT = 3.0
 SUCCESS_COS = 0.8
+TERMINATION_PENALTY = -100.0
 
 
 class SparseCartpoleSwingupEnv(Box2DTask):
@@ -37,7 +38,11 @@ class SparseCartpoleSwingupEnv(Box2DTask):
     wrapped, as in rllab), pole angular velocity.
 
     ## Rewards
-    1.0 on a step that ends with cos(pole angle) > 0.8 and |x| <= 3, else 0.0.
+    ``sparse=True`` (default): 1.0 on a step that ends with cos(pole angle) > 0.8 and |x| <= 3,
+    else 0.0. ``sparse=False``: rllab's dense reward, -100 on the step that ends the episode
+    (|x| > 3), else cos(pole angle) (1 upright, -1 hanging down). rllab also gave -1 for |x| > 3
+    without termination, which cannot happen, both limits being 3. ``info["is_success"]`` is the
+    sparse success either way.
 
     ## Starting state
     x ~ U(-1, 1), x velocity ~ U(-2, 2), angle ~ U(pi - 1, pi + 1), angular velocity ~ U(-3, 3).
@@ -49,6 +54,9 @@ class SparseCartpoleSwingupEnv(Box2DTask):
 
     ## World
     Gravity (0, -10), 0.05 s a step, 8 velocity and 3 position iterations, no sleeping.
+
+    ## Arguments
+    ``render_mode`` (None or ``"rgb_array"``), ``width`` and ``height`` of the frames, ``sparse``.
     """
 
     time_step = 0.05
@@ -56,11 +64,18 @@ class SparseCartpoleSwingupEnv(Box2DTask):
     position_iterations = 3
     view = (-4.0, 4.0, -1.5, 3.0)
 
-    def __init__(self, render_mode: str | None = None, width: int = 400, height: int = 225):
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        width: int = 400,
+        height: int = 225,
+        *,
+        sparse: bool = True,
+    ):
         self.action_space = box_action_space(1)
         inf = math.inf
         self.observation_space = unbounded_observation_space([-inf] * 4, [inf] * 4)
-        super().__init__(render_mode, width, height)
+        super().__init__(render_mode, width, height, sparse=sparse)
 
     def _build(self, world: b2.world) -> None:
         h = CART_HEIGHT
@@ -110,6 +125,11 @@ class SparseCartpoleSwingupEnv(Box2DTask):
 
     def _is_terminated(self) -> bool:
         return abs(self.cart.position[0]) > TRACK_LIMIT
+
+    def _dense_reward(self) -> float:
+        if self._is_terminated():
+            return TERMINATION_PENALTY
+        return math.cos(self.pole.angle)
 
     def _draw(self, draw: Any, surface: Any, to_pixels: Any) -> None:
         draw.line(surface, (60, 60, 60), to_pixels((-4, 0)), to_pixels((4, 0)), 2)

@@ -1,4 +1,4 @@
-"""Sparse Double Pendulum on Box2D, rebuilt from rllab's ``DoublePendulumEnv``."""
+"""Double Pendulum on Box2D, rebuilt from rllab's ``DoublePendulumEnv``: sparse or dense."""
 
 from __future__ import annotations
 
@@ -35,9 +35,11 @@ class SparseDoublePendulumEnv(Box2DTask):
     6 numbers: sin, cos and angular velocity of link 1's body angle, then the same of link 2's.
 
     ## Rewards
-    1.0 on a step that ends with the true tip of link 2 (its local point (0, -1) in world
-    coordinates) closer than 1 to the target (0, 2), else 0.0. rllab's code flipped the sign of the
-    tip's x; this task uses the true tip.
+    ``sparse=True`` (default): 1.0 on a step that ends with the true tip of link 2 (its local
+    point (0, -1) in world coordinates) closer than 1 to the target (0, 2), else 0.0.
+    ``sparse=False``: rllab's dense reward, minus the Euclidean distance from that tip to (0, 2)
+    (between -4, hanging still, and 0). rllab's code flipped the sign of the tip's x; this task
+    uses the true tip in both. ``info["is_success"]`` is the sparse success either way.
 
     ## Starting state
     Both angles ~ N(0, 0.1^2), both angular velocities ~ N(0, 0.01^2): hanging down. Link 2 is
@@ -49,6 +51,9 @@ class SparseDoublePendulumEnv(Box2DTask):
     ## World
     Gravity (0, -10), 0.01 s a physics step, two physics steps an action, 20 velocity and 20
     position iterations, no sleeping.
+
+    ## Arguments
+    ``render_mode`` (None or ``"rgb_array"``), ``width`` and ``height`` of the frames, ``sparse``.
     """
 
     time_step = 0.01
@@ -57,13 +62,20 @@ class SparseDoublePendulumEnv(Box2DTask):
     physics_steps_per_action = 2
     view = (-2.5, 2.5, -2.5, 2.5)
 
-    def __init__(self, render_mode: str | None = None, width: int = 300, height: int = 300):
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        width: int = 300,
+        height: int = 300,
+        *,
+        sparse: bool = True,
+    ):
         self.action_space = box_action_space(1)
         inf = math.inf
         self.observation_space = unbounded_observation_space(
             [-1, -1, -inf, -1, -1, -inf], [1, 1, inf, 1, 1, inf]
         )
-        super().__init__(render_mode, width, height)
+        super().__init__(render_mode, width, height, sparse=sparse)
 
     def _link(self, world: b2.world, origin: tuple[float, float]) -> b2.body:
         half = LINK_WIDTH / 2
@@ -121,6 +133,9 @@ class SparseDoublePendulumEnv(Box2DTask):
 
     def _is_success(self) -> bool:
         return self.tip_distance() < SUCCESS_DISTANCE
+
+    def _dense_reward(self) -> float:
+        return -self.tip_distance()
 
     def _draw(self, draw: Any, surface: Any, to_pixels: Any) -> None:
         target = to_pixels((0.0, 2 * LINK_LENGTH))

@@ -1,4 +1,4 @@
-"""Sparse Mountain Car on Box2D, rebuilt from rllab's ``MountainCarEnv``."""
+"""Mountain Car on Box2D, rebuilt from rllab's ``MountainCarEnv``: sparse or dense."""
 
 from __future__ import annotations
 
@@ -38,8 +38,14 @@ class SparseMountainCarEnv(Box2DTask):
     2 numbers: cart x and cart x velocity.
 
     ## Rewards
-    1.0 on a step that ends with x >= 0.6, else 0.0, as the paper defines it. (VIME's code gave the
-    reward on any termination, leaving over the left rim included; this task does not.)
+    ``sparse=True`` (default): 1.0 on a step that ends with x >= 0.6, else 0.0, as the paper
+    defines it. (VIME's code gave the reward on any termination, leaving over the left rim
+    included; this task does not.) ``sparse=False``: rllab's dense reward (height bonus 1),
+    -1 + the cart's height, its body origin's y in the world (about -0.83 resting at the bottom,
+    about -0.4 at the goal, above 0 high on the left slope). The world is placed as rllab's (track
+    body at (0, 1), cart starting at (0, 0.05)), so this y is rllab's ``cart.position[1]``, with
+    no offset; the cart's origin rides 0.15 to 0.21 above the valley floor beneath it.
+    ``info["is_success"]`` is the sparse success either way.
 
     ## Starting state
     The cart at rest at (0, 0.05), the valley's bottom, with x velocity ~ U(-1, 1).
@@ -52,17 +58,27 @@ class SparseMountainCarEnv(Box2DTask):
     Gravity (0, -10), 0.05 s a step, 8 velocity and 3 position iterations, no sleeping. The valley
     is a chain of 200 segments through (x, sin((x / 2 - 0.5) pi)) for x in [-2, 2], offset by
     (0, 1): its bottom is at x = 0 and its rims at x = -2 and x = 2.
+
+    ## Arguments
+    ``render_mode`` (None or ``"rgb_array"``), ``width`` and ``height`` of the frames, ``sparse``.
     """
 
     time_step = 0.05
     view = (-2.2, 2.2, -0.3, 2.2)
 
-    def __init__(self, render_mode: str | None = None, width: int = 400, height: int = 228):
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        width: int = 400,
+        height: int = 228,
+        *,
+        sparse: bool = True,
+    ):
         self.action_space = box_action_space(1)
         self.observation_space = unbounded_observation_space(
             [-math.inf, -math.inf], [math.inf, math.inf]
         )
-        super().__init__(render_mode, width, height)
+        super().__init__(render_mode, width, height, sparse=sparse)
 
     def _build(self, world: b2.world) -> None:
         self.track = world.CreateStaticBody(position=(0.0, 1.0))
@@ -86,6 +102,9 @@ class SparseMountainCarEnv(Box2DTask):
     def _is_terminated(self) -> bool:
         x = self.cart.position[0]
         return x >= GOAL_X or abs(x) >= RIM_X
+
+    def _dense_reward(self) -> float:
+        return -1.0 + self.cart.position[1]
 
     def _draw(self, draw: Any, surface: Any, to_pixels: Any) -> None:
         points = [to_pixels((x, y + 1.0)) for x, y in track_points()]
