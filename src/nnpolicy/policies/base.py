@@ -86,7 +86,7 @@ class NNPolicy(ABC):
         self.iterations_done = 0
         self.env_steps = 0  # environment steps of the training episodes so far
         self.eval_env_steps = 0  # and of the protocol's evaluation episodes
-        self._default_simulator: BatchSimulator | None = None
+        self._simulators: dict[int, BatchSimulator] = {}
         self._predict_rng = np.random.default_rng([self.config.seed, 3])
 
     # ----- what a subclass supplies -------------------------------------------------------
@@ -122,12 +122,12 @@ class NNPolicy(ABC):
             sticky=sticky,
         )
 
-    def _simulator(self) -> BatchSimulator:
-        """The batch that training and evaluation run on: MuJoCo's own where it applies."""
-        if self._default_simulator is None:
-            envs = [self.make_env() for _ in range(self.config.batch_episodes)]
-            self._default_simulator = make_simulator(envs, self.config.simulator)
-        return self._default_simulator
+    def _simulator(self, width: int) -> BatchSimulator:
+        """A batch of ``width`` episodes to run the protocol on: MuJoCo's own where it applies."""
+        if width not in self._simulators:
+            envs = [self.make_env() for _ in range(width)]
+            self._simulators[width] = make_simulator(envs, self.config.simulator)
+        return self._simulators[width]
 
     # ----- the protocol (nnpolicy.policies.protocol), as methods ---------------------------
     run_episodes = protocol.run_episodes

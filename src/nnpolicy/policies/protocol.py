@@ -33,6 +33,9 @@ from nnpolicy.validation import COUNT, POSITIVE, PROBABILITY, check_value
 if TYPE_CHECKING:
     from nnpolicy.policies.base import NNPolicy
 
+EVALUATION_WIDTH = 100
+"""The most evaluation episodes run side by side (exploring ones run ``batch_episodes`` at once)."""
+
 METRIC_COLUMNS = (
     "iteration",
     "eval_success_rate",
@@ -84,13 +87,20 @@ def run_episodes(
 ) -> list[Episode]:
     """Run ``count`` episodes in batches; when exploring, grow the buffer after each batch.
 
-    ``on_episodes`` is told how many episodes each finished batch held (for progress bars).
+    Exploring episodes run ``batch_episodes`` at a time, the buffer growing in between;
+    evaluation episodes, which leave the buffer alone, up to ``EVALUATION_WIDTH`` at a time
+    (an episode's result does not depend on its batch, and wider batches query the index less
+    often). ``on_episodes`` is told how many episodes each finished batch held.
     """
     episodes: list[Episode] = []
-    width = policy.config.batch_episodes
+    width = policy.config.batch_episodes if explore else max(1, min(count, EVALUATION_WIDTH))
+    if envs is not None:
+        width = min(width, len(envs))
     noises = noise_fn(policy, explore)
     simulator = (
-        make_simulator(envs, policy.config.simulator) if envs is not None else policy._simulator()
+        make_simulator(envs, policy.config.simulator)
+        if envs is not None
+        else policy._simulator(width)
     )
     for first in range(0, count, width):
         numbers = range(first, min(first + width, count))
@@ -175,9 +185,7 @@ def evaluation_episodes(
     """The episodes ``evaluate`` runs (noise off, buffer frozen), not counted as experience."""
     check_value(episodes, POSITIVE, "episodes")
     check_value(sticky, PROBABILITY, "sticky")
-    envs = [
-        policy.make_env(sticky=sticky) for _ in range(min(episodes, policy.config.batch_episodes))
-    ]
+    envs = [policy.make_env(sticky=sticky) for _ in range(min(int(episodes), EVALUATION_WIDTH))]
     steps_before = policy.eval_env_steps
     ran = run_episodes(policy, int(episodes), EVALUATE_SAVED, 0, explore=False, envs=envs)
     policy.eval_env_steps = steps_before  # steps of the protocol's evaluations only
