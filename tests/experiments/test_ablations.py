@@ -82,3 +82,37 @@ def test_the_committed_study_rebuilds_byte_for_byte(tmp_path):
     before = (copy / "ablations.md").read_bytes()
     rebuild_study(copy, FULL_STUDY, "a command that is not recorded")
     assert (copy / "ablations.md").read_bytes() == before
+
+
+@pytest.mark.parametrize("index", ["exact", "ivf"])
+def test_a_search_check_evaluates_the_final_policy_with_both_searches(tmp_path, index):
+    from nnpolicy.experiments.backends import SEARCH_FILE, execute, is_done
+    from nnpolicy.experiments.run_folder import CHECKPOINT
+    from nnpolicy.experiments.suite import RunRequest
+    from nnpolicy.policies import NNConfig, NNPolicy
+
+    config = NNConfig(train_episodes=20, eval_episodes=12, seed=0, index=index)
+    request = RunRequest(
+        name="run",
+        experiment="ablation",
+        task="SparseReacher",
+        variant="nn2/default",
+        seed=0,
+        env_id="nnpolicy/SparseReacher-v0",
+        policy="nn2",
+        config=config,
+        iterations=2,
+        search_check=True,
+    )
+    folder = tmp_path / "run"
+    execute(request, str(folder))
+    assert is_done(request, folder)
+    check = json.loads((folder / SEARCH_FILE).read_text())
+    policy = NNPolicy.load(folder / CHECKPOINT)
+    assert check["keys"] == len(policy.index) > 0
+    assert check["episodes"] == 12
+    assert check["approximate"]["success_rate"] == policy.evaluate(12).success_rate
+    if index == "exact":  # the same search twice: the same episodes, the same outcome
+        assert check["exact"] == check["approximate"]
+    (folder / SEARCH_FILE).unlink()
+    assert not is_done(request, folder)  # a missing check is work left to do

@@ -132,6 +132,7 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
         picture = figures / f"ablation_{task}_{policy}.png"
         _plot(curves, f"{task} {policy.upper()}", paper[0] if paper else None, picture)
         lines += ["", f"![{task} {policy}](figures/{picture.name})", ""]
+        lines += _search_lines(out, variants.get("default", []))
         lines += _diagnosis_lines(out, task, policy, study)
     if not found:
         raise NNPolicyError(f"{out} holds no finished default run; nothing to report")
@@ -172,6 +173,42 @@ def write_diagnoses(out: Path, study: Study) -> list[Path]:
         write_json_atomic(out / "diagnoses" / f"{name}.json", summary)
         written.append(plot_diagnosis(diagnosis, out / "figures" / f"{name}.png"))
     return written
+
+
+def _search_lines(out: Path, requests: list[RunRequest]) -> list[str]:
+    """Approximate against exact search on the same final policies, where the runs measured it."""
+    from nnpolicy.experiments.backends import SEARCH_FILE
+
+    checks = [
+        json.loads(path.read_text())
+        for path in (out / "runs" / r.name / SEARCH_FILE for r in sorted(requests, key=_seed))
+        if path.is_file()
+    ]
+    if not checks:
+        return []
+    approximate = [c["approximate"]["success_rate"] for c in checks]
+    exact = [c["exact"]["success_rate"] for c in checks]
+    recalls = [c["index"].get("recall") for c in checks if c["index"].get("recall") is not None]
+    keys = [c["keys"] for c in checks]
+    return [
+        f"**Search.** The final policies of the {len(checks)} default runs evaluated on the same "
+        f"{checks[0]['episodes']} episodes with the index they ran with "
+        f"({checks[0]['index']['backend']}) and with exact search over the same keys "
+        f"({min(keys):,} to {max(keys):,} keys): approximate {_interval(approximate)}, exact "
+        f"{_interval(exact)}, exact minus approximate "
+        f"{_signed_interval([e - a for e, a in zip(exact, approximate, strict=True)])}"
+        + (
+            f"; the recall each index measured at its last build: {min(recalls):.3f} to "
+            f"{max(recalls):.3f}."
+            if recalls
+            else "."
+        ),
+        "",
+    ]
+
+
+def _seed(request: RunRequest) -> int:
+    return request.seed
 
 
 def _diagnosis_lines(out: Path, task: str, policy: str, study: Study) -> list[str]:
@@ -251,6 +288,7 @@ def export_study(out: Path, target: Path, study: Study, command: str) -> Path:
     """
     import shutil
 
+    from nnpolicy.experiments.backends import SEARCH_FILE
     from nnpolicy.experiments.reproduce import check_sweep_out
     from nnpolicy.experiments.run_folder import CONFIG_FILE, write_metrics
     from nnpolicy.files import locked
@@ -268,6 +306,8 @@ def export_study(out: Path, target: Path, study: Study, command: str) -> Path:
             copy.mkdir(parents=True, exist_ok=True)
             shutil.copy2(source / CONFIG_FILE, copy / CONFIG_FILE)
             write_metrics(copy, read_metrics(source))
+            if (source / SEARCH_FILE).is_file():
+                shutil.copy2(source / SEARCH_FILE, copy / SEARCH_FILE)
         for folder, pattern in (("diagnoses", "*.json"), ("figures", "diagnosis_*.png")):
             (target / folder).mkdir(parents=True, exist_ok=True)
             for path in (out / folder).glob(pattern):

@@ -33,6 +33,8 @@ class Ablation:
     iterations: int | None = None
     """Run longer than the group's iterations (to see where a curve flattens); the comparison
     with the default is made at the group's iterations."""
+    search_check: bool = False
+    """Also evaluate each final policy with exact search over its keys (``search.json``)."""
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,28 @@ ABLATIONS: tuple[Ablation, ...] = (
         "VIME's 500-step horizon instead of Gymnasium's 1000",
         {"max_episode_steps": 500},
     ),
+    Ablation(
+        "SparseHalfCheetah",
+        "nn2",
+        "default",
+        "the protocol as reproduced; each final policy evaluated with both searches",
+        search_check=True,
+    ),
+    Ablation(
+        "SparseCartpoleSwingup",
+        "nn2",
+        "default",
+        "the protocol as reproduced (action repeat 4, as the paper's)",
+        {"action_repeat": 4},
+        iterations=40,
+    ),
+    Ablation(
+        "SparseCartpoleSwingup",
+        "nn2",
+        "key-std",
+        "each key dimension divided by its spread over random episodes",
+        {"action_repeat": 4, "key_scale": "std"},
+    ),
 )
 
 FULL_STUDY = Study(
@@ -107,6 +131,8 @@ FULL_STUDY = Study(
         ("SparseReacher", "nn1"): 60,
         ("SparseReacher", "nn2"): 30,
         ("SparseHalfCheetah", "nn1"): 15,
+        ("SparseHalfCheetah", "nn2"): 15,
+        ("SparseCartpoleSwingup", "nn2"): 20,
     },
     ablations=ABLATIONS,
 )
@@ -147,6 +173,7 @@ def study_requests(study: Study) -> list[RunRequest]:
                     config=config,
                     iterations=ablation.iterations or study.iterations[key],
                     env_kwargs=dict(ablation.env_kwargs),
+                    search_check=ablation.search_check,
                 )
             )
     return sorted(requests, key=lambda r: -r.cost)

@@ -26,11 +26,13 @@ from nnpolicy.experiments.run_folder import (
 )
 from nnpolicy.experiments.suite import RunRequest
 from nnpolicy.files import remove, write_json_atomic, write_text_atomic
-from nnpolicy.policies import NNPolicy
+from nnpolicy.index import make_index
+from nnpolicy.policies import NNConfig, NNPolicy
 from nnpolicy.validation import Field, check_value
 
 BACKENDS = ("local", "ray")
 STICKY_FILE = "sticky.json"
+SEARCH_FILE = "search.json"
 
 
 def limit_threads() -> None:
@@ -50,6 +52,8 @@ def is_done(request: RunRequest, folder: Path, *, checkpoint: bool = True) -> bo
     if request.policy == "ppo":
         return read_result(folder) is not None
     if request.sticky and not (folder / STICKY_FILE).is_file():
+        return False
+    if request.search_check and not (folder / SEARCH_FILE).is_file():
         return False
     if checkpoint:
         return is_finished(folder, request.iterations)
@@ -78,8 +82,12 @@ def execute(request: RunRequest, folder: str) -> str:
     resume = (path / "config.json").is_file()
     with open_run(path, spec, resume=resume, force=False) as run:
         if run.policy.iterations_done < run.spec.iterations:
-            remove(path / STICKY_FILE)  # it judged a policy that is about to learn more
+            # they judged a policy that is about to learn more
+            remove(path / STICKY_FILE)
+            remove(path / SEARCH_FILE)
         policy = continue_training(run)
+        if request.search_check and not (path / SEARCH_FILE).is_file():
+            write_json_atomic(path / SEARCH_FILE, compare_search(path, request.config))
         if request.sticky:
             # the saved policy, as a user would evaluate it, not the live one
             policy = NNPolicy.load(path / CHECKPOINT)
@@ -96,6 +104,29 @@ def execute(request: RunRequest, folder: str) -> str:
                 )
             write_json_atomic(path / STICKY_FILE, records)
     return request.name
+
+
+def compare_search(folder: Path, config: NNConfig) -> dict[str, Any]:
+    """The saved policy's evaluation with its own index and with exact search over its keys.
+
+    Both evaluate the same episodes (``evaluate``'s), so any difference is the search's.
+    """
+    policy = NNPolicy.load(folder / CHECKPOINT)
+    own = policy.index.describe()
+    approximate = policy.evaluate(config.eval_episodes)
+    policy.index = make_index("exact", policy.key_size)
+    policy.rebuild_index()
+    exact = policy.evaluate(config.eval_episodes)
+    return {
+        "episodes": config.eval_episodes,
+        "keys": len(policy.index),
+        "index": own,
+        "approximate": {
+            "success_rate": approximate.success_rate,
+            "return_mean": approximate.return_mean,
+        },
+        "exact": {"success_rate": exact.success_rate, "return_mean": exact.return_mean},
+    }
 
 
 def check_workers(workers: int, backend: str) -> None:
@@ -228,6 +259,7 @@ def request_record(request: RunRequest) -> dict[str, Any]:
         "sticky": list(request.sticky),
         "env_kwargs": request.env_kwargs,
         "config": request.config.to_dict(),
+        "search_check": request.search_check,
     }
 
 
@@ -249,6 +281,7 @@ def request_from_record(record: dict[str, Any]) -> RunRequest:
             env_kwargs=dict(record["env_kwargs"]),
             sticky=tuple(record["sticky"]),
             ppo_steps=int(record["ppo_steps"]),
+            search_check=bool(record.get("search_check", False)),
         )
     except (KeyError, TypeError, ValueError) as error:
         raise NNPolicyError(f"a plan entry lacks or mangles {error}") from None

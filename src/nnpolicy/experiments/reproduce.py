@@ -134,6 +134,7 @@ LIGHT_FILES = (
     "metrics.csv",
     "metrics.jsonl",
     "sticky.json",
+    "search.json",
     "result.json",
     "evaluations.jsonl",
 )

@@ -163,6 +163,8 @@ class RunRequest:
     """Evaluate the final policy with these sticky-action probabilities (Table 1)."""
     sticky_episodes: int = 100
     ppo_steps: int = 0
+    search_check: bool = False
+    """Evaluate the final policy again with exact search over the same keys (``search.json``)."""
 
     @property
     def cost(self) -> float:
