@@ -188,7 +188,7 @@ def test_every_train_flag_shows_its_meaning_and_default_from_the_config(capsys):
         assert flag in out and "".join(expected.split()) in out, flag
     for flag in ("--policy", "--iterations", "--env-kwargs", "--resume", "--force"):
         assert flag in out
-    assert "{auto,gymnasium}" in out and "{ou,gaussian,none}" in out
+    assert "{auto,gymnasium}" in out and "{ou,gaussian,none,coloured}" in out
 
 
 def test_resume_accepts_flags_that_agree_with_the_stored_run(tmp_path):

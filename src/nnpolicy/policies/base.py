@@ -22,7 +22,7 @@ from nnpolicy.policies.buffer import Buffer
 from nnpolicy.policies.config import NNConfig
 from nnpolicy.policies.instances import settings_from_instance
 from nnpolicy.policies.key_scale import key_weights
-from nnpolicy.policies.noise import episode_noise
+from nnpolicy.policies.noise import STEPWISE_KINDS, episode_noise
 from nnpolicy.policies.protocol import METRIC_COLUMNS, EvaluationResult
 from nnpolicy.rollout.episodes import Episode
 from nnpolicy.rollout.make import horizon, make_env, make_simulator
@@ -83,6 +83,9 @@ class NNPolicy(ABC):
         self.buffer = Buffer(self.observation_size, self.action_size)
         self.index: NeighbourIndex = make_index(self.config.index, self.key_size)
         self.key_weights = key_weights(self)
+        # the bar a training episode's return must reach to enter the buffer: tau, or under
+        # threshold_rule top-k the bar that rises with the buffer (see ``prune``)
+        self.admission_threshold = float(self.config.threshold)
         self.iterations_done = 0
         self.env_steps = 0  # environment steps of the training episodes so far
         self.eval_env_steps = 0  # and of the protocol's evaluation episodes
@@ -139,13 +142,18 @@ class NNPolicy(ABC):
 
     # ----- the buffer -----------------------------------------------------------------------
     def store(self, episodes: list[Episode]) -> None:
-        """Add successful ``episodes`` to the buffer and index, evicting the oldest if full."""
+        """Add successful ``episodes`` to the buffer and index, then prune and evict.
+
+        ``prune`` applies ``threshold_rule``; then the oldest episodes leave while the buffer is
+        over ``buffer_size``.
+        """
         if not episodes:
             return
         first_new = self.buffer.episodes
         for episode in episodes:
             self.buffer.add(episode.observations, episode.actions, episode.rewards)
         self.index.add(self.index_keys(first_new))
+        self.prune()
         limit = self.config.buffer_size
         if limit is not None and self.buffer_units() > limit:
             # Each episode holds as many index rows as it counts towards the cap.
@@ -154,6 +162,30 @@ class NNPolicy(ABC):
             drop = min(int(np.searchsorted(np.cumsum(per_episode), excess)) + 1, len(per_episode))
             self.buffer.drop_oldest(drop)
             self.index.remove_first(int(per_episode[:drop].sum()))
+
+    def prune(self) -> None:
+        """Keep the buffer to ``threshold_rule``, and raise the bar with it.
+
+        fixed: nothing changes. top-k (k = ``threshold_k``): the k stored episodes of highest
+        return stay, in their order, and the others leave (of equal returns, the newest stay);
+        the index is then rebuilt from the buffer. Once k episodes are stored, the bar becomes
+        max(bar, return of the k-th best), so it never falls and is never below tau.
+        """
+        c = self.config
+        if c.threshold_rule != "top-k" or self.buffer.episodes == 0:
+            return
+        returns = self.buffer.episode_returns()
+        count = len(returns)
+        # highest return first; of equal returns, the newest (highest number) first
+        ranked = np.lexsort((-np.arange(count), -returns))
+        if count > c.threshold_k:
+            kept = np.zeros(count, dtype=bool)
+            kept[ranked[: c.threshold_k]] = True
+            self.buffer.keep_episodes(kept)
+            self.rebuild_index()
+        if count >= c.threshold_k:
+            kth = float(returns[ranked[c.threshold_k - 1]])
+            self.admission_threshold = max(self.admission_threshold, kth)
 
     def _units_per_episode(self) -> np.ndarray:
         return np.ones(self.buffer.episodes, dtype=np.int64)
@@ -202,6 +234,8 @@ class NNPolicy(ABC):
         by default), which starts at zero when that row's episode starts and continues from
         its last value otherwise; the shocks come from the policy's own generator (seeded by
         ``config.seed``), so the same calls on a new or loaded policy give the same actions.
+        Coloured noise, drawn for a whole episode, is refused here, and the exploration holds
+        (``explore_repeat_max``) are not applied.
         """
         batch = np.asarray(observation, dtype=np.float64)
         single = batch.ndim == 1
@@ -247,6 +281,11 @@ class NNPolicy(ABC):
             actions[at] = self.act(retrieval, batch[at], int(step), at)
         if not deterministic:
             c = self.config
+            if c.noise not in STEPWISE_KINDS:
+                raise NNPolicyError(
+                    f"predict(deterministic=False) draws noise a step at a time, and {c.noise} "
+                    "noise is drawn for a whole episode; use ou, gaussian or none here"
+                )
             noise = episode_noise(
                 c.noise,
                 self._predict_rng,

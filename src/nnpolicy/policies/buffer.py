@@ -36,6 +36,12 @@ class GrowingArray:
         self._data[self._size : end] = rows
         self._size = end
 
+    def keep(self, rows: np.ndarray) -> None:
+        """Keep only the rows where the boolean mask ``rows`` is True, in their order."""
+        kept = self.array[rows]
+        self._data[: len(kept)] = kept
+        self._size = len(kept)
+
     def drop_front(self, count: int) -> None:
         """Remove the first ``count`` rows."""
         kept = self._data[count : self._size].copy()
@@ -113,6 +119,24 @@ class Buffer:
         for array in (self._observations, self._actions, self._rewards):
             array.drop_front(steps)
         self._lengths.drop_front(episodes)
+
+    def episode_returns(self) -> np.ndarray:
+        """(episodes,): each stored episode's return, summed as ``Episode.total_return`` sums."""
+        rewards = self.rewards
+        return np.array(
+            [
+                float(rewards[start : start + length].sum())
+                for start, length in zip(self.starts, self.lengths, strict=True)
+            ],
+            dtype=np.float64,
+        )
+
+    def keep_episodes(self, episodes: np.ndarray) -> None:
+        """Keep only the episodes where the boolean mask ``episodes`` is True, in their order."""
+        steps = np.repeat(episodes, self.lengths)
+        for array in (self._observations, self._actions, self._rewards):
+            array.keep(steps)
+        self._lengths.keep(episodes)
 
     def state(self) -> dict[str, np.ndarray]:
         """The stored data as plain arrays (what a checkpoint saves)."""

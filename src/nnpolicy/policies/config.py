@@ -15,8 +15,9 @@ from nnpolicy.policies.key_scale import KEY_SCALES
 from nnpolicy.rollout.make import SIMULATORS
 from nnpolicy.validation import BIG, COUNT, Field, field_problems
 
-NOISE_KINDS = ("ou", "gaussian", "none")
+NOISE_KINDS = ("ou", "gaussian", "none", "coloured")
 POLICY_KINDS = ("nn1", "nn2")
+THRESHOLD_RULES = ("fixed", "top-k")
 
 
 @dataclass(frozen=True)
@@ -24,19 +25,41 @@ class NNConfig:
     """Everything that decides what an NN-1 or NN-2 run does, apart from the environment."""
 
     threshold: float = 1.0
-    """tau: an episode enters the buffer when its return is >= tau."""
+    """tau: an episode enters the buffer when its return is >= tau (with threshold_rule top-k,
+    the floor of a bar that rises); success in the metrics is always return >= tau."""
+    threshold_rule: str = "fixed"
+    """fixed: the bar for entering the buffer is tau throughout (the paper). top-k: after each
+    batch the buffer keeps its threshold_k highest-return episodes (equal returns: the newest
+    stay), the others leave it, and the bar becomes the higher of itself and the return of the
+    k-th best stored episode once k are stored; an episode enters when its return is >= the bar
+    at the start of its batch."""
+    threshold_k: int = 10
+    """top-k: how many episodes the buffer keeps (its best)."""
     train_episodes: int = 100
     """Training episodes (noise on, buffer updated) in one iteration."""
     eval_episodes: int = 100
     """Evaluation episodes (noise off, buffer frozen) after each iteration's training."""
     noise: str = "ou"
-    """Exploration noise while collecting: ou (Ornstein-Uhlenbeck), gaussian or none."""
+    """Exploration noise while collecting: ou (Ornstein-Uhlenbeck), gaussian, none, or coloured
+    (Gaussian with a 1/f^noise_beta power spectrum over the episode)."""
     noise_sigma: float = 0.2
-    """Scale of the exploration noise, on the normalised action."""
+    """Scale of the exploration noise, on the normalised action (gaussian and coloured: each
+    step's standard deviation)."""
+    noise_beta: float = 1.0
+    """coloured: exponent beta of the 1/f^beta spectrum (1 pink, 0 white, 2 brown)."""
     ou_theta: float = 0.15
     """Mean reversion rate of the OU process (DDPG's common setting)."""
     ou_dt: float = 0.01
-    """Time step of the OU process (DDPG's common setting)."""
+    """Time step of the OU process, x[t] = (1 - theta dt) x[t-1] + sigma sqrt(dt) e[t]. 0.01,
+    DDPG's common setting: over a few hundred steps close to a random walk (std sigma sqrt(0.01
+    t) after t steps, sigma/sqrt(2 theta) in the long run). 1, the per-step form x[t] = (1 -
+    theta) x[t-1] + sigma e[t]: std sigma/sqrt(theta (2 - theta)) within about 1/theta steps."""
+    explore_repeat_min: int = 1
+    """Shortest hold of an exploration action (see explore_repeat_max)."""
+    explore_repeat_max: int = 1
+    """While exploring, hold each random action (empty buffer) and each noise value for a
+    number of steps drawn uniformly from explore_repeat_min to this, inclusive, afresh for every
+    hold; 1 holds nothing. Evaluation is unaffected."""
     history: int = 4
     """NN-2: observations in a state history (the current one and the ones before it)."""
     buffer_size: int | None = None
@@ -61,6 +84,11 @@ class NNConfig:
 
     def __post_init__(self) -> None:
         problems = field_problems(dataclasses.asdict(self), CONFIG_FIELDS)
+        if not problems and self.explore_repeat_min > self.explore_repeat_max:
+            problems.append(
+                f"explore_repeat_min {self.explore_repeat_min} is above explore_repeat_max "
+                f"{self.explore_repeat_max}"
+            )
         if problems:
             raise NNPolicyError("NNConfig: " + "; ".join(problems))
 
@@ -82,12 +110,17 @@ class NNConfig:
 
 CONFIG_FIELDS: dict[str, Field] = {
     "threshold": Field("float"),
+    "threshold_rule": Field("str", choices=THRESHOLD_RULES),
+    "threshold_k": Field("int", minimum=1, maximum=BIG),
     "train_episodes": COUNT,
     "eval_episodes": COUNT,
     "noise": Field("str", choices=NOISE_KINDS),
     "noise_sigma": Field("float", minimum=0.0, maximum=1e3),
+    "noise_beta": Field("float", minimum=0.0, maximum=4.0),
     "ou_theta": Field("float", minimum=0.0, maximum=1e3),
     "ou_dt": Field("float", above=0.0, maximum=1e3),
+    "explore_repeat_min": Field("int", minimum=1, maximum=10_000),
+    "explore_repeat_max": Field("int", minimum=1, maximum=10_000),
     "history": Field("int", minimum=1, maximum=10_000),
     "buffer_size": Field("int", minimum=1, maximum=BIG, optional=True),
     "batch_episodes": Field("int", minimum=1, maximum=100_000),

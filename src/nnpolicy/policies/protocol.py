@@ -1,7 +1,8 @@
 """The paper's training protocol, apart from any one policy: iterations of collect, then evaluate.
 
 One iteration runs ``train_episodes`` training episodes (exploration noise on; the successful
-ones, return >= tau, enter the buffer after each batch), then ``eval_episodes`` evaluation
+ones, return >= tau, or the rising bar of ``threshold_rule`` top-k, enter the buffer after each
+batch), then ``eval_episodes`` evaluation
 episodes (noise off, buffer frozen), and reports one row of ``METRIC_COLUMNS``. A policy
 variant supplies retrieval only (``NNPolicy``'s abstract methods); everything here works for
 any of them.
@@ -72,7 +73,9 @@ def noise_fn(
     """The exploration noise of the policy's config while exploring, else none."""
     c = policy.config
     kind = c.noise if explore else "none"
-    return partial(episode_noise, kind, sigma=c.noise_sigma, theta=c.ou_theta, dt=c.ou_dt)
+    return partial(
+        episode_noise, kind, sigma=c.noise_sigma, theta=c.ou_theta, dt=c.ou_dt, beta=c.noise_beta
+    )
 
 
 def run_episodes(
@@ -97,6 +100,8 @@ def run_episodes(
     if envs is not None:
         width = min(width, len(envs))
     noises = noise_fn(policy, explore)
+    c = policy.config
+    hold = (c.explore_repeat_min, c.explore_repeat_max) if explore else None
     simulator = (
         make_simulator(envs, policy.config.simulator)
         if envs is not None
@@ -113,6 +118,7 @@ def run_episodes(
                 steps=policy.horizon,
                 action_space=policy.action_space,
                 noise_fn=noises,
+                hold=hold,
             )
             for n in numbers
         ]
@@ -121,7 +127,8 @@ def run_episodes(
         steps = sum(len(e.actions) for e in batch) * policy.config.action_repeat
         if explore:
             policy.env_steps += steps
-            policy.store([e for e in batch if e.total_return >= policy.config.threshold])
+            bar = policy.admission_threshold  # the bar at the batch's start
+            policy.store([e for e in batch if e.total_return >= bar])
         else:
             policy.eval_env_steps += steps
         episodes.extend(batch)

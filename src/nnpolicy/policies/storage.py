@@ -51,6 +51,7 @@ META_FIELDS = {
     "env_steps": Field("int", minimum=0, maximum=10**18),
     "eval_env_steps": Field("int", minimum=0, maximum=10**18, optional=True),
     "buffer_sha256": Field("str"),
+    "admission_threshold": Field("float", optional=True),
 }
 INDEX_FIELDS = {
     "backend": Field("str", choices=("exact", "ivf")),
@@ -127,6 +128,7 @@ def save_policy(policy: NNPolicy, folder: Path) -> Path:
         "iterations_done": policy.iterations_done,
         "env_steps": policy.env_steps,
         "eval_env_steps": policy.eval_env_steps,
+        "admission_threshold": policy.admission_threshold,
         "buffer_file": buffer_file,
         "buffer_sha256": buffer_sha,
         "index": policy.index.describe(),
@@ -266,6 +268,16 @@ def load_policy(folder: Path, env_id: str | None = None) -> NNPolicy:
     if mismatches:
         raise NNPolicyError(f"{folder} does not fit the environment: " + "; ".join(mismatches))
     policy.buffer = Buffer.from_state(arrays)
+    # saved before the bar could rise (threshold_rule): tau
+    bar = meta.get("admission_threshold")
+    policy.admission_threshold = config.threshold if bar is None else float(bar)
+    if policy.admission_threshold < config.threshold or (
+        config.threshold_rule == "fixed" and policy.admission_threshold != config.threshold
+    ):
+        raise NNPolicyError(
+            f"{folder}: admission_threshold {bar!r} does not fit threshold {config.threshold!r} "
+            f"under threshold_rule {config.threshold_rule}"
+        )
     saved_index = meta.get("index_state", {"backend": "exact"})
     if saved_index["backend"] == "ivf":
         _restore_index(policy, folder, saved_index)

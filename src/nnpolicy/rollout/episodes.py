@@ -29,6 +29,8 @@ class EpisodePlan:
     """(horizon, action_size) exploration noise, zeros when evaluating."""
     random_actions: np.ndarray
     """(horizon, action_size) uniform actions, used while the buffer is empty."""
+    holds: np.ndarray | None = None
+    """The lengths of the exploration holds over the horizon, None when nothing is held."""
 
 
 @dataclass
@@ -78,6 +80,13 @@ def _generators(
     return tuple(np.random.default_rng(child) for child in children)  # type: ignore[return-value]
 
 
+def _hold_generator(seed: int, phase: int, iteration: int, number: int) -> np.random.Generator:
+    """An episode's fourth generator, for its exploration holds (the first three unchanged)."""
+    return np.random.default_rng(
+        np.random.SeedSequence([seed, phase, iteration, number]).spawn(4)[3]
+    )
+
+
 def reset_seed(seed: int, phase: int, iteration: int, number: int) -> int:
     """The seed an episode resets its environment with (what ``plan_episode`` draws)."""
     return int(_generators(seed, phase, iteration, number)[0].integers(2**31 - 1))
@@ -92,13 +101,45 @@ def plan_episode(
     steps: int,
     action_space: gym.spaces.Box,
     noise_fn: Any,
+    hold: tuple[int, int] | None = None,
 ) -> EpisodePlan:
-    """Draw an episode's reset seed, noise and random actions from its own generators."""
+    """Draw an episode's reset seed, noise and random actions from its own generators.
+
+    ``hold`` (shortest, longest), when given, holds each random action and each noise value
+    for a number of steps drawn uniformly from shortest..longest for every hold, from a fourth
+    generator of the episode's own (``hold_schedule``): the held value is the one drawn
+    for the hold's first step. The episode's other draws are the same with or without it.
+    """
     reset_rng, noise_rng, random_rng = _generators(seed, phase, iteration, number)
     size = action_space.shape[0]
     noise = noise_fn(noise_rng, steps, size)
     random_actions = random_rng.uniform(action_space.low, action_space.high, size=(steps, size))
-    return EpisodePlan(int(reset_rng.integers(2**31 - 1)), noise, random_actions)
+    holds = None
+    if hold is not None and hold[1] > 1:
+        holds = hold_schedule(_hold_generator(seed, phase, iteration, number), steps, *hold)
+        noise, random_actions = held(noise, holds), held(random_actions, holds)
+    return EpisodePlan(int(reset_rng.integers(2**31 - 1)), noise, random_actions, holds)
+
+
+def hold_schedule(rng: np.random.Generator, steps: int, shortest: int, longest: int) -> np.ndarray:
+    """Lengths of the holds that cover ``steps`` steps, each uniform on shortest..longest.
+
+    As many lengths are drawn as the shortest holds would need (ceil(steps / shortest)), so the
+    draws do not depend on their values; the lengths are then cut where they pass ``steps``
+    (the last one shortened to fit).
+    """
+    lengths = rng.integers(shortest, longest + 1, size=-(-steps // shortest))
+    ends = np.cumsum(lengths)
+    used = int(np.searchsorted(ends, steps)) + 1
+    lengths = lengths[:used].copy()
+    lengths[-1] -= int(ends[used - 1]) - steps
+    return lengths
+
+
+def held(sequence: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """``sequence`` (steps, ...) with each hold's first value repeated over the hold."""
+    firsts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+    return sequence[np.repeat(firsts, lengths)]
 
 
 def run_batch(
