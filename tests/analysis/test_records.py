@@ -88,16 +88,28 @@ def test_fig3_norms_of_the_nn_policies_and_ppo(tmp_path):
     write_run(tmp_path, nn, [1.0] * 4, norms=[0.9, 0.3, 0.4, 0.5])
     ppo = request("fig3", "Reacher", "ppo-penalty", 0, policy="ppo", ppo_steps=256)
     sparse = request("fig3", "Reacher", "ppo-sparse", 0, policy="ppo", ppo_steps=256)
-    for req, result in ((ppo, {"action_norm_mean": 0.8}), (sparse, {"success_rate": 0.25})):
+    for req, result in (
+        (ppo, {"action_norm_mean": 0.8, "return_mean": -7.5}),
+        (sparse, {"success_rate": 0.25}),
+    ):
         folder = tmp_path / "runs" / req.name
         folder.mkdir(parents=True)
         (folder / "result.json").write_text(json.dumps({**result, "steps": 256}))
+    (tmp_path / "exploration_returns.json").write_text(json.dumps({"DenseReacher": [-40, -44]}))
     gathered = fig3(Sweep(tmp_path, [nn, ppo, sparse]))
     assert gathered.tasks == ["Reacher"]
     assert gathered.norms["Reacher"]["NN1"].mean == pytest.approx(0.4)
     assert gathered.norms["Reacher"]["PPO, penalty"].setting == "256 steps"
     assert gathered.sparse_success["Reacher"].mean == 0.25
-    assert [r.variant for r in gathered.records] == ["nn1", "ppo-penalty", "ppo-sparse"]
+    assert gathered.returns["Reacher"]["PPO, penalty"].mean == -7.5
+    assert gathered.returns["Reacher"]["random"].mean == -42.0
+    assert [(r.variant, r.metric) for r in gathered.records] == [
+        ("nn1", "action_norm_mean"),
+        ("ppo-penalty", "action_norm_mean"),
+        ("ppo-penalty", "dense_return"),
+        ("ppo-sparse", "success_rate"),
+        ("uniform random", "dense_return"),
+    ]
     assert fig3(Sweep(tmp_path, [nn])) is None  # no Fig. 3 run in the plan
 
 

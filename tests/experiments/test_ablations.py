@@ -6,11 +6,11 @@ import pytest
 
 from nnpolicy.analysis.ablation_report import (
     export_study,
-    flatness,
     rebuild_study,
     write_diagnoses,
     write_study_report,
 )
+from nnpolicy.analysis.stats import flatness
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.ablations import FULL_STUDY, Ablation, Study, run_study, study_requests
 from nnpolicy.experiments.run_folder import read_metrics

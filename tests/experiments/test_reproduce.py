@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import os
 import signal
@@ -19,6 +20,8 @@ from nnpolicy.reproduction import reproduce
 sys.path.insert(0, str(Path(__file__).parent))
 from tiny import SCRIPT, TINY  # noqa: E402
 
+NO_FIG4 = ("fig2", "fig3", "table1")  # Fig. 4's full thresholds are measured by the sweep
+
 
 def metrics_without_time(folder):
     rows = read_metrics(folder)
@@ -28,14 +31,20 @@ def metrics_without_time(folder):
 
 
 def test_the_suites_hold_every_experiment_at_five_seeds():
-    names = [r.name for r in paper_suite(FULL)]
+    names = [r.name for r in paper_suite(FULL, only=NO_FIG4)]
     assert len(names) == len(set(names))
-    variants = {(r.task, r.variant) for r in paper_suite(FULL) if r.experiment == "fig2"}
+    variants = {
+        (r.task, r.variant) for r in paper_suite(FULL, only=NO_FIG4) if r.experiment == "fig2"
+    }
     assert ("SparseCartpoleSwingup", "nn2-repeat4") in variants
     assert ("SparseHalfCheetah", "nn2-capped") in variants
-    assert {r.seed for r in paper_suite(FULL)} == set(range(5))
-    assert {r.experiment for r in paper_suite(QUICK)} == {"fig2", "fig3", "fig4"}
-    assert any(r.sticky for r in paper_suite(QUICK))  # Table 1 rides on the Reacher runs
+    assert {r.seed for r in paper_suite(FULL, only=NO_FIG4)} == set(range(5))
+    quick = dataclasses.replace(QUICK, taus={"DenseReacher": (-40.0,), "DenseHalfCheetah": (0.0,)})
+    assert {r.experiment for r in paper_suite(quick)} == {"fig2", "fig3", "fig4"}
+    with pytest.raises(NNPolicyError, match="placed on measured returns"):
+        paper_suite(QUICK)
+    # Table 1 rides on the Reacher runs
+    assert any(r.sticky for r in paper_suite(QUICK, only=NO_FIG4))
     with pytest.raises(NNPolicyError, match="unknown experiments"):
         paper_suite(QUICK, only=("fig9",))
 
@@ -141,3 +150,69 @@ def test_a_folder_of_another_sweep_is_refused(tmp_path):
     other = TINY.__class__(**{**TINY.__dict__, "train_episodes": 5})
     with pytest.raises(NNPolicyError, match="other settings"):
         reproduce(tmp_path, scale=other, only=("table1",), workers=1, frames=False)
+
+
+def test_fig4_thresholds_are_placed_on_the_measured_exploring_returns(tmp_path):
+    from nnpolicy.experiments.backends import read_plan
+    from nnpolicy.experiments.thresholds import (
+        RETURNS_FILE,
+        exploration_returns,
+        place_thresholds,
+    )
+
+    scale = dataclasses.replace(
+        TINY,
+        taus={},
+        fig4_iterations={"DenseReacher": 1},
+        tau_quantiles=(0.25, 0.75),
+        tau_episodes=12,
+    )
+    reproduce(tmp_path, scale=scale, only=("fig4",), workers=1, frames=False)
+    returns = json.loads((tmp_path / RETURNS_FILE).read_text())["DenseReacher"]
+    # uniform random episodes, the evaluation episodes of seed 0 with an empty buffer
+    assert returns == exploration_returns("nnpolicy/DenseReacher-v0", 12).tolist()
+    taus = sorted({r.config.threshold for r in read_plan(tmp_path / "plan.json")})
+    assert tuple(taus) == place_thresholds(returns, (0.25, 0.75))
+    assert np.mean(np.array(returns) >= taus[0]) >= 0.75  # each tau admits exploring episodes
+    text = (tmp_path / "report.md").read_text()
+    assert "exploring episodes reaching tau" in text and "12 episodes" in text
+    # the same folder again: the returns are read back, the plan is the same sweep
+    reproduce(tmp_path, scale=scale, only=("fig4",), workers=1, frames=False)
+    assert sorted({r.config.threshold for r in read_plan(tmp_path / "plan.json")}) == taus
+
+
+def test_thresholds_are_rounded_and_distinct():
+    from nnpolicy.experiments.thresholds import place_thresholds
+
+    assert place_thresholds([-41.234, -20.0, -20.0, -5.5555], (0.0, 0.5, 0.6, 1.0)) == (
+        -41.2,
+        -20.0,
+        -5.56,
+    )
+
+
+def test_the_full_sweep_trains_ppo_on_all_five_tasks_and_sets_iterations_per_variant():
+    requests = paper_suite(FULL, only=NO_FIG4)
+    ppo = {(r.task, r.variant) for r in requests if r.policy == "ppo"}
+    assert {task for task, _ in ppo} == {
+        "Reacher",
+        "HalfCheetah",
+        "CartpoleSwingup",
+        "DoublePendulum",
+        "MountainCar",
+    }
+    assert ("CartpoleSwingup", "ppo-no-penalty") in ppo
+    assert ("CartpoleSwingup", "ppo-penalty") not in ppo  # rllab's dense reward has no penalty
+    assert {r.seed for r in requests if r.policy == "ppo"} == {0, 1, 2}
+    by_name = {r.name: r for r in requests}
+    assert by_name["fig2/SparseHalfCheetah/nn1/seed0"].iterations == 40
+    assert by_name["fig2/SparseHalfCheetah/nn2/seed0"].iterations == 15
+
+
+def test_a_scale_with_an_unknown_task_or_quantile_is_refused():
+    with pytest.raises(NNPolicyError, match="unknown task"):
+        dataclasses.replace(QUICK, ppo_steps={"Cheetah": 10})
+    with pytest.raises(NNPolicyError, match="unknown task"):
+        dataclasses.replace(QUICK, iterations={**QUICK.iterations, "Reacher/nn1": 3})
+    with pytest.raises(NNPolicyError, match="tau_quantiles"):
+        dataclasses.replace(QUICK, tau_quantiles=(1.5,))

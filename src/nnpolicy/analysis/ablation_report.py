@@ -15,7 +15,15 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from nnpolicy.analysis import paper_values
-from nnpolicy.analysis.stats import curve_band, final_value, mean_ci
+from nnpolicy.analysis.stats import (
+    FLAT_GAIN,
+    FLAT_WINDOW,
+    curve_band,
+    final_value,
+    flatness,
+    is_flat,
+    mean_ci,
+)
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.ablations import Study, study_requests
 from nnpolicy.experiments.run_folder import read_metrics
@@ -24,17 +32,6 @@ from nnpolicy.files import write_json_atomic, write_text_atomic
 
 STUDY_FILE = "study.json"
 """The command that made the study; a rebuild names it again."""
-FLAT_WINDOW = 5
-"""A curve is flat when its last ``FLAT_WINDOW`` iterations gain less than ``FLAT_GAIN`` over the
-``FLAT_WINDOW`` before them (mean over seeds, with the interval including no gain)."""
-FLAT_GAIN = 0.02
-
-
-def flatness(curve: list[float], window: int = FLAT_WINDOW) -> float:
-    """Mean of the last ``window`` values minus the mean of the ``window`` before (NaN if short)."""
-    if len(curve) < 2 * window:
-        return float("nan")
-    return float(np.mean(curve[-window:]) - np.mean(curve[-2 * window : -window]))
 
 
 def _interval(values: list[float]) -> str:
@@ -123,7 +120,7 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
             else:
                 mean, low, high = mean_ci(gains)
                 gain_text = f"{mean:+.3f} [{low:+.3f}, {high:+.3f}]"
-                flat = "yes" if abs(mean) < FLAT_GAIN and low <= 0.0 <= high else "no"
+                flat = "yes" if is_flat(mean, low, high) else "no"
             best = [float(max(curve[:length])) for curve in runs]
             lines.append(
                 f"| {variant} | {questions[variant]} | {_interval(finals)} | {difference} | "

@@ -21,15 +21,19 @@ import numpy as np
 from nnpolicy.analysis import paper_values
 from nnpolicy.analysis.stats import (
     FINAL_ITERATIONS,
+    FLAT_WINDOW,
     curve_band,
     final_value,
     first_iteration_reaching,
+    flatness,
+    is_flat,
     mean_ci,
 )
 from nnpolicy.experiments.backends import STICKY_FILE, is_done
 from nnpolicy.experiments.parametric import read_result
 from nnpolicy.experiments.run_folder import read_metrics
 from nnpolicy.experiments.suite import FIG2_TASKS, STICKY_LEVELS, RunRequest
+from nnpolicy.experiments.thresholds import read_returns
 
 REACH_LEVELS = (0.5, 0.9)
 """Success levels whose first iteration Fig. 2's table reports."""
@@ -124,6 +128,15 @@ class Curve:
     runs: int
     reached: dict[float, list[float]]
     """For each of ``REACH_LEVELS``, the first iteration of each seed that reached it."""
+    gain: Record | None = None
+    """The gain of the last ``FLAT_WINDOW`` iterations over those before (None if shorter)."""
+
+    @property
+    def flat(self) -> bool | None:
+        """Whether the curve has flattened (``stats.is_flat``); None when too short to say."""
+        if self.gain is None:
+            return None
+        return is_flat(self.gain.mean, self.gain.ci_low, self.gain.ci_high)
 
 
 @dataclass
@@ -179,8 +192,21 @@ def fig2(sweep: Sweep) -> Fig2 | None:
                             len(reached[level]),
                         )
                     )
+            gains = [flatness([row["eval_success_rate"] for row in m]) for m in runs]
+            gain = None
+            if not np.isnan(gains).any():
+                gain = Record(
+                    "fig2",
+                    task,
+                    variant,
+                    f"last {FLAT_WINDOW} iterations minus the {FLAT_WINDOW} before",
+                    "gain_last_iterations",
+                    *mean_ci(gains),
+                    len(runs),
+                )
+                result.records.append(gain)
             result.curves[task].append(
-                Curve(task, variant, mean, low, high, final, len(runs), reached)
+                Curve(task, variant, mean, low, high, final, len(runs), reached, gain)
             )
     return result
 
@@ -196,6 +222,9 @@ class Fig3:
     sparse_success: dict[str, Record]
     """Task to PPO's success on the sparse reward."""
     records: list[Record] = field(default_factory=list)
+    returns: dict[str, dict[str, Record]] = field(default_factory=dict)
+    """Task, then ``PPO, penalty``, ``PPO, no penalty`` or ``random``, to the dense return: PPO's
+    final policy's on the reward it was trained on, uniform random actions' on the full one."""
 
 
 def fig3(sweep: Sweep) -> Fig3 | None:
@@ -236,8 +265,34 @@ def fig3(sweep: Sweep) -> Fig3 | None:
         result.records.append(record)
         if variant == "ppo-sparse":
             result.sparse_success[task] = record
-        else:
-            result.norms[task][PPO_LABELS[variant]] = record
+            continue
+        result.norms[task][PPO_LABELS[variant]] = record
+        dense = Record(
+            "fig3",
+            task,
+            variant,
+            f"{results[0]['steps']} steps",
+            "dense_return",
+            *mean_ci([r["return_mean"] for r in results]),
+            len(results),
+        )
+        result.records.append(dense)
+        result.returns.setdefault(task, {})[PPO_LABELS[variant]] = dense
+    explored = read_returns(sweep.root) or {}
+    for task in list(result.returns):
+        values = explored.get(f"Dense{task}")
+        if values:
+            random = Record(
+                "fig3",
+                task,
+                "uniform random",
+                f"{len(values)} episodes (interval over episodes)",
+                "dense_return",
+                *mean_ci(values),
+                1,
+            )
+            result.records.append(random)
+            result.returns[task]["random"] = random
     result.norms = dict(result.norms)
     result.tasks = sorted(result.norms, key=lambda t: task_order("Sparse" + t))
     return result
@@ -252,6 +307,8 @@ class ThresholdPoint:
     record: Record
     buffer_episodes: float
     """The mean over seeds of the final buffer's episodes."""
+    exploring_share: float | None = None
+    """The share of the sweep's measured exploring episodes whose return reaches tau."""
 
 
 @dataclass
@@ -271,6 +328,8 @@ class Fig4:
 
     curves: list[ThresholdCurve]
     records: list[Record] = field(default_factory=list)
+    explored: dict[str, list[float]] = field(default_factory=dict)
+    """Each task's measured exploring returns (``experiments.thresholds``), where measured."""
 
 
 def fig4(sweep: Sweep) -> Fig4 | None:
@@ -278,8 +337,12 @@ def fig4(sweep: Sweep) -> Fig4 | None:
     groups = sweep.groups("fig4")
     if not groups:
         return None
+    explored = read_returns(sweep.root) or {}
     result = Fig4([])
     for task in sorted({task for task, _ in groups}):
+        values = explored.get(task)
+        if values:
+            result.explored[task] = values
         points = []
         for (group_task, variant), requests in groups.items():
             if group_task != task:
@@ -299,7 +362,8 @@ def fig4(sweep: Sweep) -> Fig4 | None:
             )
             result.records.append(record)
             buffer = float(np.mean([m[-1]["buffer_episodes"] for m in runs]))
-            points.append(ThresholdPoint(tau, record, buffer))
+            share = float(np.mean(np.asarray(values) >= tau)) if values else None
+            points.append(ThresholdPoint(tau, record, buffer, share))
         points.sort(key=lambda p: p.tau)
         best = max(points, key=lambda p: p.record.mean).record if points else None
         paper = paper_values.FIG4_BEST_RETURN.get(task)

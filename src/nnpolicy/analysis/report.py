@@ -30,7 +30,7 @@ from nnpolicy.analysis.records import (
     gather,
     task_order,
 )
-from nnpolicy.analysis.stats import FINAL_ITERATIONS
+from nnpolicy.analysis.stats import FINAL_ITERATIONS, FLAT_GAIN, FLAT_WINDOW
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.backends import is_done, read_plan
 from nnpolicy.experiments.suite import STICKY_LEVELS, RunRequest
@@ -65,6 +65,10 @@ def _interval(record: Record, digits: int = 2) -> str:
     return f"{_fmt(record.mean, digits)} [{low}, {high}]"
 
 
+def _signed_interval(record: Record, digits: int = 3) -> str:
+    return f"{record.mean:+.{digits}f} [{record.ci_low:+.{digits}f}, {record.ci_high:+.{digits}f}]"
+
+
 def _diff(record: Record, digits: int = 2) -> str:
     if record.paper_value is None:
         return "-"
@@ -75,8 +79,8 @@ def fig2_section(fig2: Fig2, image: str) -> str:
     """Fig. 2's text and table."""
     lines = [
         "| task | variant | final success (mean [95% CI]) | paper | difference | "
-        "iterations to 50% | iterations to 90% |",
-        "|---|---|---|---|---|---|---|",
+        f"iterations to 50% | iterations to 90% | iterations | gain, last {FLAT_WINDOW} | flat |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for task in fig2.tasks:
         for curve in fig2.curves[task]:
@@ -89,23 +93,28 @@ def fig2_section(fig2: Fig2, image: str) -> str:
                     else f"never (0/{curve.runs})"
                 )
             final = curve.final
+            gain = "-" if curve.gain is None else _signed_interval(curve.gain)
+            flat = {None: "-", True: "yes", False: "no"}[curve.flat]
             lines.append(
                 f"| {task} | {curve.variant} | {_interval(final)} | "
                 f"{_fmt(final.paper_value)} {final.paper_note} | {_diff(final)} | "
-                f"{reach[0]} | {reach[1]} |"
+                f"{reach[0]} | {reach[1]} | {len(curve.mean)} | {gain} | {flat} |"
             )
     return (
         "## Fig. 2: success rate against iterations\n\n"
         "Each iteration is the training episodes (noise on) followed by the evaluation "
         "episodes (noise off); curves are the mean over seeds with a 95% bootstrap band. "
         f"Final success is the mean of a run's last {FINAL_ITERATIONS} iterations; iterations "
-        "to a level are the median over the seeds that reached it.\n\n"
+        "to a level are the median over the seeds that reached it. *Gain* is the mean of a "
+        f"run's last {FLAT_WINDOW} iterations minus the {FLAT_WINDOW} before (mean over seeds "
+        f"[95% CI]); a curve counts as *flat* when the gain is below {FLAT_GAIN} and its "
+        "interval includes 0.\n\n"
         f"![Fig. 2]({image})\n\n" + "\n".join(lines) + "\n"
     )
 
 
 def fig3_section(fig3: Fig3, image: str) -> str:
-    """Fig. 3's text and table."""
+    """Fig. 3's text and tables."""
     lines = [
         "| task | " + " | ".join(FIG3_LABELS) + " | PPO success on the sparse reward |",
         "|---|" + "---|" * (len(FIG3_LABELS) + 1),
@@ -117,37 +126,78 @@ def fig3_section(fig3: Fig3, image: str) -> str:
         lines.append(
             f"| {task} | " + " | ".join(cells) + f" | {_interval(sparse) if sparse else '-'} |"
         )
+    learned = ""
+    if fig3.returns:
+        labels = ("PPO, penalty", "PPO, no penalty", "random")
+        rows = [
+            "| task | PPO's training steps | PPO, penalty | PPO, no penalty | uniform random |",
+            "|---|---|---|---|---|",
+        ]
+        for task in fig3.tasks:
+            returns = fig3.returns.get(task, {})
+            steps = next(
+                (r.setting for r in returns.values() if r.variant != "uniform random"), "-"
+            )
+            cells = [_interval(returns[label], 1) if label in returns else "-" for label in labels]
+            rows.append(f"| {task} | {steps} | " + " | ".join(cells) + " |")
+        learned = (
+            "\nWhat PPO learned: the mean dense return of its final policy (deterministic, "
+            "over the evaluation episodes; mean over seeds [95% CI]) on the reward it was "
+            "trained on, beside uniform random actions on the task's full dense reward "
+            "(interval over episodes). The paper gives no returns for its parametric "
+            "policies.\n\n" + "\n".join(rows) + "\n"
+        )
     return (
         "## Fig. 3: average action norm of the final policies\n\n"
         "Mean Euclidean norm of the executed (normalised, clipped) action over evaluation "
         "episodes. The parametric reference is Stable-Baselines3's PPO trained on the dense "
-        "reward, with Gymnasium's action penalty and with it set to zero; the paper used "
-        "ACKTR, which Stable-Baselines3 lacks, and PPO is its nearest relative there (an "
-        "on-policy actor-critic whose updates stay in a trust region). The paper gives no "
-        "numbers, only the bars scaled so that each task's largest is 1, as here.\n\n"
-        f"![Fig. 3]({image})\n\n" + "\n".join(lines) + "\n"
+        "reward: on Reacher and Half-Cheetah with Gymnasium's action penalty and with it set "
+        "to zero, on the three Box2D tasks on rllab's dense rewards, which have none. The "
+        "paper used ACKTR, which Stable-Baselines3 lacks, and PPO is its nearest relative "
+        "there (an on-policy actor-critic whose updates stay in a trust region). The paper "
+        "gives no numbers, only the bars scaled so that each task's largest is 1, as here.\n\n"
+        f"![Fig. 3]({image})\n\n" + "\n".join(lines) + "\n" + learned
     )
 
 
 def fig4_section(fig4: Fig4, image: str) -> str:
     """Fig. 4's text and table."""
     lines = [
-        "| task | tau | final return (mean [95% CI]) | final buffer (episodes) | paper |",
-        "|---|---|---|---|---|",
+        "| task | tau | exploring episodes reaching tau | final return (mean [95% CI]) "
+        "| final buffer (episodes) | paper |",
+        "|---|---|---|---|---|---|",
     ]
     for curve in fig4.curves:
         paper = curve.paper
         for point in curve.points:
             note = f"{paper[0]:g} ({paper[1]})" if paper and point.record is curve.best else "-"
+            share = "-" if point.exploring_share is None else f"{point.exploring_share:.1%}"
             lines.append(
-                f"| {curve.task} | {point.tau:g} | {_interval(point.record, 1)} | "
+                f"| {curve.task} | {point.tau:g} | {share} | {_interval(point.record, 1)} | "
                 f"{point.buffer_episodes:.0f} | {note} |"
             )
+    placed = ""
+    if fig4.explored:
+        summaries = []
+        for task, values in sorted(fig4.explored.items()):
+            q = np.quantile(values, [0.5, 0.9, 0.99])
+            summaries.append(
+                f"{task}: {len(values)} episodes, median {q[0]:.1f}, 90% {q[1]:.1f}, "
+                f"99% {q[2]:.1f}, highest {max(values):.1f}"
+            )
+        placed = (
+            "The thresholds sit on the measured returns of exploring episodes (uniform random "
+            "actions, as every episode takes while the buffer is empty), so that each admits "
+            "episodes from the first iteration on: " + "; ".join(summaries) + ".\n\n"
+        )
     return (
         "## Fig. 4: NN-1's return against the threshold, dense rewards\n\n"
         "An episode enters the buffer when its dense return reaches tau; the final return "
-        f"is the mean evaluation return of a run's last {FINAL_ITERATIONS} iterations.\n\n"
-        f"![Fig. 4]({image})\n\n" + "\n".join(lines) + "\n"
+        f"is the mean evaluation return of a run's last {FINAL_ITERATIONS} iterations. "
+        + placed
+        + f"![Fig. 4]({image})\n\n"
+        + "\n".join(lines)
+        + "\n"
     )
 
 

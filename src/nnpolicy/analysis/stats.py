@@ -22,6 +22,25 @@ def final_value(
     return float(np.mean([row[column] for row in rows[-last:]]))
 
 
+FLAT_WINDOW = 5
+"""A curve is flat when its last ``FLAT_WINDOW`` iterations gain less than ``FLAT_GAIN`` over the
+``FLAT_WINDOW`` before them (mean over seeds, with the interval including no gain)."""
+FLAT_GAIN = 0.02
+
+
+def flatness(curve: Sequence[float], window: int = FLAT_WINDOW) -> float:
+    """Mean of the last ``window`` values minus the mean of the ``window`` before (NaN if short)."""
+    if len(curve) < 2 * window:
+        return float("nan")
+    values = list(curve)
+    return float(np.mean(values[-window:]) - np.mean(values[-2 * window : -window]))
+
+
+def is_flat(mean: float, low: float, high: float) -> bool:
+    """Whether a gain (mean over seeds and its interval) counts as a flat curve."""
+    return abs(mean) < FLAT_GAIN and low <= 0.0 <= high
+
+
 def first_iteration_reaching(rows: Sequence[dict[str, float]], level: float) -> float:
     """The first iteration whose evaluation success reached ``level``, or NaN if none did."""
     for row in rows:

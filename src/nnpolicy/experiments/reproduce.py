@@ -27,7 +27,16 @@ from nnpolicy.experiments.run_folder import (
     read_metrics,
     write_metrics,
 )
-from nnpolicy.experiments.suite import EXPERIMENTS, FULL, QUICK, RunRequest, Scale, paper_suite
+from nnpolicy.experiments.suite import (
+    EXPERIMENTS,
+    FULL,
+    QUICK,
+    RunRequest,
+    Scale,
+    check_experiments,
+    paper_suite,
+)
+from nnpolicy.experiments.thresholds import RETURNS_FILE, with_measured_thresholds
 from nnpolicy.files import locked, write_json_atomic
 
 PLAN_FILE = "plan.json"
@@ -96,14 +105,16 @@ def run_sweep(
     check_workers(workers, backend)
     if not only:
         raise NNPolicyError(f"no experiment chosen; --only takes some of {', '.join(EXPERIMENTS)}")
-    requests = paper_suite(chosen, only)
-    if any(r.policy == "ppo" for r in requests):
+    check_experiments(only)
+    if "fig3" in only and chosen.ppo_steps:
         from nnpolicy.experiments.parametric import require_baselines
 
         require_baselines()
     check_sweep_out(out)
     out.mkdir(parents=True, exist_ok=True)
     with locked(out):
+        chosen = with_measured_thresholds(out, chosen, only)
+        requests = paper_suite(chosen, only)
         check_compatible(out, requests, force)
         write_plan(requests, out / PLAN_FILE)
         if on_plan is not None:
@@ -159,8 +170,9 @@ def export_runs(sweep: Path, target: Path, then: Callable[[Path], Path] | None =
     target.mkdir(parents=True, exist_ok=True)
     with locked(target):
         shutil.copy2(sweep / PLAN_FILE, target / PLAN_FILE)
-        if (sweep / "sweep.json").is_file():
-            shutil.copy2(sweep / "sweep.json", target / "sweep.json")
+        for name in ("sweep.json", RETURNS_FILE):
+            if (sweep / name).is_file():
+                shutil.copy2(sweep / name, target / name)
         for request in requests:
             source, copy = sweep / "runs" / request.name, target / "runs" / request.name
             for name in LIGHT_FILES:

@@ -30,27 +30,52 @@ class Scale:
 
     seeds: int
     iterations: dict[str, int]
-    """Fig. 2 iterations per task."""
+    """Fig. 2 iterations per task; a ``task/variant`` key (``SparseHalfCheetah/nn1``) sets one
+    variant's apart."""
     train_episodes: int = 100
     eval_episodes: int = 100
     capped_buffer: int = 200_000
     """The cap of Half-Cheetah's capped NN-2 variant, in tuples."""
     ppo_steps: dict[str, int] = field(default_factory=dict)
-    """Fig. 3: PPO's training steps per task."""
+    """Fig. 3: PPO's training steps per task (short names: ``Reacher``, ``CartpoleSwingup``)."""
+    ppo_seeds: int | None = None
+    """Fig. 3: PPO's seeds (the first ones), if fewer than ``seeds``."""
     taus: dict[str, tuple[float, ...]] = field(default_factory=dict)
-    """Fig. 4: the thresholds swept per dense task."""
+    """Fig. 4: the thresholds swept per dense task, unless ``tau_quantiles`` places them."""
     fig4_iterations: dict[str, int] = field(default_factory=dict)
+    tau_quantiles: tuple[float, ...] = ()
+    """Fig. 4: place each dense task's thresholds at these quantiles of the returns of
+    ``tau_episodes`` exploring episodes, measured before the sweep (``experiments.thresholds``)."""
+    tau_episodes: int = 200
     sticky_episodes: int = 100
 
     def __post_init__(self) -> None:
         problems = field_problems(
             {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}, SCALE_FIELDS
         )
+        short_names = {task.removeprefix("Sparse") for task in FIG2_TASKS}
+        problems += [
+            f"ppo_steps[{key!r}]: unknown task; choose from {', '.join(sorted(short_names))}"
+            for key in self.ppo_steps
+            if key not in short_names
+        ]
         for name in ("iterations", "ppo_steps", "fig4_iterations"):
             for key, value in getattr(self, name).items():
                 problem = POSITIVE.problem(value)
                 if problem is not None:
                     problems.append(f"{name}[{key!r}] {problem}")
+        if not isinstance(self.tau_quantiles, tuple):
+            problems.append(f"tau_quantiles must be a list of numbers, got {self.tau_quantiles!r}")
+        for quantile in self.tau_quantiles if isinstance(self.tau_quantiles, tuple) else ():
+            problem = Field("float", minimum=0.0, maximum=1.0).problem(quantile)
+            if problem is not None:
+                problems.append(f"tau_quantiles {problem}")
+        if self.tau_quantiles and not self.fig4_iterations:
+            problems.append("tau_quantiles needs fig4_iterations for the tasks to sweep")
+        for key in self.iterations:
+            task = key.split("/", 1)[0]
+            if task not in FIG2_TASKS:
+                problems.append(f"iterations[{key!r}]: unknown task {task!r}")
         for key, values in self.taus.items():
             if not isinstance(values, tuple) or not values:
                 problems.append(f"taus[{key!r}] must be a non-empty list of numbers")
@@ -77,6 +102,8 @@ def scale_from_json(path: Path) -> Scale:
             f"{path} must be a JSON object with the fields {', '.join(sorted(known))}"
             + (f"; unknown: {', '.join(extra)}" if extra else "")
         )
+    if isinstance(data.get("tau_quantiles"), list):
+        data["tau_quantiles"] = tuple(data["tau_quantiles"])
     if isinstance(data.get("taus"), dict):
         data["taus"] = {
             task: tuple(values) if isinstance(values, list) else values
@@ -101,8 +128,10 @@ SCALE_FIELDS = {
     "eval_episodes": COUNT,
     "capped_buffer": POSITIVE,
     "ppo_steps": Field("dict"),
+    "ppo_seeds": Field("int", minimum=1, maximum=1000, optional=True),
     "taus": Field("dict"),
     "fig4_iterations": Field("dict"),
+    "tau_episodes": POSITIVE,
     "sticky_episodes": POSITIVE,
 }
 
@@ -110,19 +139,28 @@ SCALE_FIELDS = {
 FULL = Scale(
     seeds=5,
     iterations={
-        "SparseReacher": 30,
+        "SparseReacher": 60,
         "SparseHalfCheetah": 15,
+        "SparseHalfCheetah/nn1": 40,
         "SparseCartpoleSwingup": 20,
+        "SparseCartpoleSwingup/nn2-repeat4": 40,
         "SparseDoublePendulum": 15,
         "SparseMountainCar": 15,
     },
-    ppo_steps={"Reacher": 50_000, "HalfCheetah": 50_000},
-    taus={
-        "DenseReacher": (-40.0, -30.0, -20.0, -15.0, -10.0, -7.0),
-        "DenseHalfCheetah": (-300.0, -200.0, -100.0, 0.0, 100.0),
+    ppo_steps={
+        "Reacher": 200_000,
+        "HalfCheetah": 300_000,
+        "CartpoleSwingup": 200_000,
+        "DoublePendulum": 100_000,
+        "MountainCar": 100_000,
     },
-    fig4_iterations={"DenseReacher": 20, "DenseHalfCheetah": 6},
+    ppo_seeds=3,
+    fig4_iterations={"DenseReacher": 20, "DenseHalfCheetah": 10},
+    tau_quantiles=(0.25, 0.5, 0.75, 0.9, 0.99),
+    tau_episodes=500,
 )
+"""The paper's experiments at the paper's 5 seeds. Iterations: where the ablation study found
+each default's curve flat, or as far as the sweep's time allows (Half-Cheetah's NN-2)."""
 
 QUICK = Scale(
     seeds=2,
@@ -136,9 +174,10 @@ QUICK = Scale(
     train_episodes=30,
     eval_episodes=30,
     capped_buffer=20_000,
-    ppo_steps={"Reacher": 4096, "HalfCheetah": 4096},
-    taus={"DenseReacher": (-40.0, -25.0, -15.0), "DenseHalfCheetah": (-300.0, -200.0, -100.0)},
+    ppo_steps={task.removeprefix("Sparse"): 4096 for task in FIG2_TASKS},
     fig4_iterations={"DenseReacher": 4, "DenseHalfCheetah": 2},
+    tau_quantiles=(0.5, 0.9, 0.99),
+    tau_episodes=50,
     sticky_episodes=50,
 )
 
@@ -186,12 +225,23 @@ def _nn(scale: Scale, seed: int, **overrides: Any) -> NNConfig:
     )
 
 
-def paper_suite(scale: Scale, only: tuple[str, ...] = EXPERIMENTS) -> list[RunRequest]:
-    """Every run the chosen experiments need, without duplicates, longest first."""
+def check_experiments(only: tuple[str, ...]) -> None:
+    """Refuse an experiment name that is not one of ``EXPERIMENTS``."""
     unknown = sorted(set(only) - set(EXPERIMENTS))
     if unknown:
         raise NNPolicyError(
             f"unknown experiments {', '.join(unknown)}; choose from {', '.join(EXPERIMENTS)}"
+        )
+
+
+def paper_suite(scale: Scale, only: tuple[str, ...] = EXPERIMENTS) -> list[RunRequest]:
+    """Every run the chosen experiments need, without duplicates, longest first."""
+    check_experiments(only)
+    unplaced = sorted(set(scale.fig4_iterations) - set(scale.taus)) if scale.tau_quantiles else []
+    if "fig4" in only and unplaced:
+        raise NNPolicyError(
+            f"Fig. 4's thresholds for {', '.join(unplaced)} are placed on measured returns: "
+            "pass the scale through experiments.thresholds.with_measured_thresholds first"
         )
     requests: dict[str, RunRequest] = {}
 
@@ -224,20 +274,26 @@ def paper_suite(scale: Scale, only: tuple[str, ...] = EXPERIMENTS) -> list[RunRe
                         env_id=f"nnpolicy/{task}-v0",
                         policy=policy,
                         config=_nn(scale, seed, **overrides),
-                        iterations=scale.iterations[task],
+                        iterations=scale.iterations.get(
+                            f"{task}/{variant}", scale.iterations[task]
+                        ),
                         sticky=sticky,
                         sticky_episodes=scale.sticky_episodes,
                     )
                 )
     if "fig3" in only:
+        ppo_seeds = range(min(scale.seeds, scale.ppo_seeds or scale.seeds))
         for task, steps in scale.ppo_steps.items():
-            settings = [
-                ("ppo-penalty", f"nnpolicy/Dense{task}-v0", {}),
-                ("ppo-no-penalty", f"nnpolicy/Dense{task}-v0", NO_PENALTY[task]),
-                ("ppo-sparse", f"nnpolicy/Sparse{task}-v0", {}),
-            ]
+            if task in NO_PENALTY:
+                settings = [
+                    ("ppo-penalty", f"nnpolicy/Dense{task}-v0", {}),
+                    ("ppo-no-penalty", f"nnpolicy/Dense{task}-v0", NO_PENALTY[task]),
+                    ("ppo-sparse", f"nnpolicy/Sparse{task}-v0", {}),
+                ]
+            else:  # rllab's dense rewards of the Box2D tasks carry no action penalty
+                settings = [("ppo-no-penalty", f"nnpolicy/Dense{task}-v0", {})]
             for variant, env_id, kwargs in settings:
-                for seed in seeds:
+                for seed in ppo_seeds:
                     add(
                         RunRequest(
                             name=f"fig3/{task}/{variant}/seed{seed}",
