@@ -24,6 +24,7 @@ nav:
   - Results: results.md
   - The full report: results/paper/report.md
   - The ablation study: results/ablations/ablations.md
+  - Exploration before learning: results/exploration.md
   - Speed: speed.md
   - API:
       - nnpolicy.policies: api/policies.md

@@ -490,6 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--size", type=int, default=240, help="frame width and height")
     video.set_defaults(func=cmd_video)
     _add_study_parsers(sub)
+    _add_explore_parser(sub)
     return parser
 
 
@@ -592,6 +593,105 @@ def _add_study_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore
         help="only write the report of --out again from its files (an exported copy too)",
     )
     ablate.set_defaults(func=cmd_ablate)
+
+
+def cmd_explore(args: argparse.Namespace) -> None:
+    """Print (and write) the chance that one pure-exploration episode reaches the goal."""
+    from nnpolicy.analysis.exploration import KINDS, exploration_table, write_table
+    from nnpolicy.envs import TASKS
+    from nnpolicy.validation import POSITIVE, check_value
+
+    env_ids = args.env or [task.env_id for task in TASKS if task.paper_task]
+    check_value(args.episodes, POSITIVE, "--episodes")
+    if args.out and Path(args.out).suffix != ".md":
+        raise NNPolicyError(f"--out {args.out} must name a .md file (the JSON goes beside it)")
+    counts = dict.fromkeys(env_ids, args.episodes)
+    for item in args.task_episodes or []:
+        env_id, _, number = item.rpartition("=")
+        if env_id not in counts or not number.isdigit() or int(number) < 1:
+            raise NNPolicyError(
+                f"--task-episodes {item!r} must be ID=N for a task measured here and N >= 1, "
+                f"e.g. {env_ids[0]}=50"
+            )
+        counts[env_id] = int(number)
+    command = " ".join(
+        [
+            "nnpolicy explore",
+            *(f"--env {env_id}" for env_id in args.env or []),
+            f"--episodes {args.episodes}",
+            *(f"--task-episodes {item}" for item in args.task_episodes or []),
+            *([f"--seed {args.seed}"] if args.seed else []),
+            *([f"--threshold {args.threshold:g}"] if args.threshold != 1.0 else []),
+            *([f"--out {args.out}"] if args.out else []),
+        ]
+    )
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("cells"),
+        TimeRemainingColumn(),
+        console=console,
+        transient=True,
+    ) as progress:
+        bar = progress.add_task("exploring", total=len(env_ids) * len(KINDS))
+        table = exploration_table(
+            env_ids,
+            counts,
+            seed=args.seed,
+            threshold=args.threshold,
+            on_cell=lambda env_id, kind, cell: progress.advance(bar),
+        )
+    shown = Table(title=f"P(one exploring episode reaches return >= {args.threshold:g}), 95% CI")
+    shown.add_column("exploration")
+    for env_id, task in table["tasks"].items():
+        shown.add_column(f"{env_id.removeprefix('nnpolicy/')} ({task['episodes']})")
+    for kind in KINDS:
+        shown.add_row(
+            kind.label,
+            *(
+                f"{c['rate']:.3f} [{c['low']:.2f}, {c['high']:.2f}]"
+                for c in (task["cells"][kind.name] for task in table["tasks"].values())
+            ),
+        )
+    console.print(shown)
+    if args.out:
+        written = write_table(table, Path(args.out), command)
+        console.print(f"wrote {written[0]} and {written[1]}")
+
+
+def _add_explore_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    explore = sub.add_parser(
+        "explore",
+        help="the chance that one exploring episode reaches the goal, per kind of exploration",
+        description="Before any learning: the chance that one pure-exploration episode reaches "
+        "the goal, for uniform random actions (the paper's empty buffer), the same held, and "
+        "each noise process alone around the centre action (sigma 0.2 and 1), with 95% Wilson "
+        "intervals. Episode k is drawn as training episode k % 100 of iteration k // 100.",
+        formatter_class=_Help,
+    )
+    explore.add_argument(
+        "--env",
+        action="append",
+        default=None,
+        help="task id, repeatable (default: the five paper tasks)",
+    )
+    explore.add_argument("--episodes", type=int, default=200, help="episodes per cell")
+    explore.add_argument(
+        "--task-episodes",
+        action="append",
+        default=None,
+        metavar="ID=N",
+        help="episodes per cell for one task instead, repeatable",
+    )
+    explore.add_argument("--seed", type=int, default=0, help="the runs' seed")
+    explore.add_argument(
+        "--threshold", type=float, default=1.0, help="success: return >= this (tau)"
+    )
+    explore.add_argument(
+        "--out", default=None, help="also write this .md file and the .json beside it"
+    )
+    explore.set_defaults(func=cmd_explore)
 
 
 def _version() -> str:

@@ -18,6 +18,7 @@ from nnpolicy.validation import BIG, COUNT, Field, field_problems
 NOISE_KINDS = ("ou", "gaussian", "none", "coloured")
 POLICY_KINDS = ("nn1", "nn2")
 THRESHOLD_RULES = ("fixed", "top-k")
+EMPTY_BUFFER_KINDS = ("uniform", "noise")
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,15 @@ class NNConfig:
     """While exploring, hold each random action (empty buffer) and each noise value for a
     number of steps drawn uniformly from explore_repeat_min to this, inclusive, afresh for every
     hold; 1 holds nothing. Evaluation is unaffected."""
+    empty_buffer: str = "uniform"
+    """What training episodes do while the buffer is empty: uniform (uniform random actions,
+    the paper) or noise (the centre of the action space plus the noise process of noise, at
+    empty_buffer_sigma, held as explore_repeat holds it, clipped to the action space).
+    Evaluation with an empty buffer still takes uniform random actions."""
+    empty_buffer_sigma: float | None = None
+    """empty_buffer noise: the noise's sigma while the buffer is empty; unset (None) uses
+    noise_sigma. Once an episode is stored, exploration is the retrieved action plus noise at
+    noise_sigma, as always."""
     history: int = 4
     """NN-2: observations in a state history (the current one and the ones before it)."""
     buffer_size: int | None = None
@@ -89,8 +99,24 @@ class NNConfig:
                 f"explore_repeat_min {self.explore_repeat_min} is above explore_repeat_max "
                 f"{self.explore_repeat_max}"
             )
+        if not problems:
+            problems.extend(self._empty_buffer_problems())
         if problems:
             raise NNPolicyError("NNConfig: " + "; ".join(problems))
+
+    def _empty_buffer_problems(self) -> list[str]:
+        if self.empty_buffer == "uniform":
+            if self.empty_buffer_sigma is not None:
+                return ["empty_buffer_sigma applies only with empty_buffer noise"]
+            return []
+        sigma = self.noise_sigma if self.empty_buffer_sigma is None else self.empty_buffer_sigma
+        if self.noise == "none" or sigma == 0.0:
+            return [
+                "empty_buffer noise explores with the noise process alone, and noise "
+                f"{self.noise} at sigma {sigma:g} is none; choose ou, gaussian or coloured "
+                "and a sigma above 0"
+            ]
+        return []
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data, for JSON."""
@@ -121,6 +147,8 @@ CONFIG_FIELDS: dict[str, Field] = {
     "ou_dt": Field("float", above=0.0, maximum=1e3),
     "explore_repeat_min": Field("int", minimum=1, maximum=10_000),
     "explore_repeat_max": Field("int", minimum=1, maximum=10_000),
+    "empty_buffer": Field("str", choices=EMPTY_BUFFER_KINDS),
+    "empty_buffer_sigma": Field("float", minimum=0.0, maximum=1e3, optional=True),
     "history": Field("int", minimum=1, maximum=10_000),
     "buffer_size": Field("int", minimum=1, maximum=BIG, optional=True),
     "batch_episodes": Field("int", minimum=1, maximum=100_000),

@@ -25,6 +25,7 @@ from nnpolicy.rollout.episodes import (
     EVALUATE_SAVED,
     TRAIN,
     Episode,
+    noise_alone,
     plan_episode,
     run_batch,
 )
@@ -68,13 +69,20 @@ class EvaluationResult:
 
 
 def noise_fn(
-    policy: NNPolicy, explore: bool
+    policy: NNPolicy, explore: bool, empty: bool = False
 ) -> Callable[[np.random.Generator, int, int], np.ndarray]:
-    """The exploration noise of the policy's config while exploring, else none."""
+    """The exploration noise of the policy's config while exploring, else none.
+
+    ``empty``: the noise of an exploring episode under ``empty_buffer`` noise while the buffer
+    is empty (at ``empty_buffer_sigma`` when it is set).
+    """
     c = policy.config
     kind = c.noise if explore else "none"
+    sigma = c.noise_sigma
+    if empty and c.empty_buffer_sigma is not None:
+        sigma = c.empty_buffer_sigma
     return partial(
-        episode_noise, kind, sigma=c.noise_sigma, theta=c.ou_theta, dt=c.ou_dt, beta=c.noise_beta
+        episode_noise, kind, sigma=sigma, theta=c.ou_theta, dt=c.ou_dt, beta=c.noise_beta
     )
 
 
@@ -102,6 +110,9 @@ def run_episodes(
     noises = noise_fn(policy, explore)
     c = policy.config
     hold = (c.explore_repeat_min, c.explore_repeat_max) if explore else None
+    # empty_buffer noise: while nothing is stored, exploring episodes take the noise alone
+    empty_noise = explore and c.empty_buffer == "noise"
+    empty_noises = noise_fn(policy, explore, empty=True)
     simulator = (
         make_simulator(envs, policy.config.simulator)
         if envs is not None
@@ -109,6 +120,8 @@ def run_episodes(
     )
     for first in range(0, count, width):
         numbers = range(first, min(first + width, count))
+        retriever = policy if len(policy.index) > 0 else None
+        alone = empty_noise and retriever is None
         plans = [
             plan_episode(
                 policy.config.seed,
@@ -117,12 +130,13 @@ def run_episodes(
                 n,
                 steps=policy.horizon,
                 action_space=policy.action_space,
-                noise_fn=noises,
+                noise_fn=empty_noises if alone else noises,
                 hold=hold,
             )
             for n in numbers
         ]
-        retriever = policy if len(policy.index) > 0 else None
+        if alone:
+            plans = [noise_alone(plan, policy.action_space) for plan in plans]
         batch = run_batch(simulator, plans, retriever, policy.action_space)
         steps = sum(len(e.actions) for e in batch) * policy.config.action_repeat
         if explore:

@@ -8,7 +8,7 @@ is also what makes a resumed run equal an uninterrupted one.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
 import gymnasium as gym
@@ -140,6 +140,20 @@ def held(sequence: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """``sequence`` (steps, ...) with each hold's first value repeated over the hold."""
     firsts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
     return sequence[np.repeat(firsts, lengths)]
+
+
+def noise_alone(plan: EpisodePlan, action_space: gym.spaces.Box) -> EpisodePlan:
+    """``plan`` with its random actions replaced by the centre action plus its noise, clipped.
+
+    What an exploring episode takes while the buffer is empty under ``empty_buffer`` noise
+    (and what the exploration table measures for the noise processes): the plan's own noise
+    (held as the plan holds it) around the centre of the action space, clipped to the space.
+    The plan's noise is set to zero, as it is already in the actions.
+    """
+    low = action_space.low.astype(np.float64)
+    high = action_space.high.astype(np.float64)
+    actions = np.clip((low + high) / 2.0 + plan.noise, low, high)
+    return replace(plan, noise=np.zeros_like(plan.noise), random_actions=actions)
 
 
 def run_batch(
