@@ -20,6 +20,7 @@ nav:
   - Policies: policies.md
   - Command line: cli.md
   - Run folders: run-folders.md
+  - Probing a task: probe.md
   - Reproducing the paper: reproducing.md
   - Results: results.md
   - The full report: results/paper/report.md
@@ -33,6 +34,7 @@ nav:
       - nnpolicy.rollout: api/rollout.md
       - nnpolicy.experiments: api/experiments.md
       - nnpolicy.analysis: api/analysis.md
+      - nnpolicy.probe: api/probe.md
       - the top-level modules: api/toplevel.md
 markdown_extensions:
   - admonition

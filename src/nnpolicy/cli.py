@@ -490,6 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--size", type=int, default=240, help="frame width and height")
     video.set_defaults(func=cmd_video)
     _add_study_parsers(sub)
+    _add_probe_parser(sub)
     _add_explore_parser(sub)
     return parser
 
@@ -692,6 +693,123 @@ def _add_explore_parser(sub: argparse._SubParsersAction) -> None:  # type: ignor
         "--out", default=None, help="also write this .md file and the .json beside it"
     )
     explore.set_defaults(func=cmd_explore)
+
+
+def cmd_probe(args: argparse.Namespace) -> None:
+    """Probe a task: random exploration, NN-1, NN-2 (and PPO) at one budget; write its card."""
+    from nnpolicy.probe import write_card
+    from nnpolicy.probe.card import verdict_line
+    from nnpolicy.probe.run import probe
+
+    out = _folder(args.out, "--out")
+    if args.rebuild:
+        path = write_card(out)
+    elif not args.env:
+        raise NNPolicyError("nnpolicy probe needs --env ID (or --rebuild to redraw a card)")
+    else:
+        with Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("parts"),
+            TimeRemainingColumn(),
+            console=console,
+        ) as progress:
+            bar = progress.add_task(f"probe {args.env}", total=None)
+            path = probe(
+                args.env,
+                out,
+                threshold=args.threshold,
+                success=args.success,
+                budget=args.budget,
+                seeds=args.seeds,
+                iterations=args.iterations,
+                eval_episodes=args.eval_episodes,
+                sticky_episodes=args.sticky_episodes,
+                ppo=not args.no_ppo,
+                workers=args.workers,
+                env_kwargs=_env_kwargs(args.env_kwargs),
+                on_plan=lambda jobs: progress.update(bar, total=len(jobs)),
+                on_done=lambda job: progress.advance(bar),
+            )
+    card = json.loads((path.parent / "card.json").read_text())
+    console.print(f"{escape(verdict_line(card))}\ncard: {path}", highlight=False)
+
+
+def _add_probe_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    probe = sub.add_parser(
+        "probe",
+        help="how hard a task is without optimisation: its difficulty card",
+        description="Run uniform random exploration, NN-1, NN-2 and (with nnpolicy[baselines]) "
+        "PPO on one task, each within --budget environment steps of experience per seed, "
+        "evaluate the final NN policies under sticky actions (p = 0, 0.05, 0.25, 0.5), and "
+        "write the task's difficulty card (card.md, card.json, card.png) in --out. Run again "
+        "with the same settings, it keeps what is done and resumes the rest.",
+        formatter_class=_Help,
+    )
+    probe.add_argument(
+        "--env", metavar="ID", help="Gymnasium id of the task (required unless --rebuild)"
+    )
+    probe.add_argument(
+        "--out", required=True, metavar="DIR", help="probe folder: runs/ and card.* (required)"
+    )
+    probe.add_argument(
+        "--threshold",
+        type=float,
+        default=None,
+        metavar="X",
+        help="an episode succeeds when its return is >= this (--success return)",
+    )
+    probe.add_argument(
+        "--success",
+        choices=("return", "info"),
+        default="return",
+        help="return: judged by --threshold; info: the task's info['is_success'] on a step",
+    )
+    probe.add_argument(
+        "--budget",
+        type=int,
+        default=100_000,
+        metavar="STEPS",
+        help="environment steps of experience per seed and method",
+    )
+    probe.add_argument("--seeds", type=int, default=5, metavar="N", help="seeds 0 to N-1")
+    probe.add_argument(
+        "--iterations",
+        type=int,
+        default=10,
+        metavar="N",
+        help="iterations the budget is split into, each followed by an evaluation; each "
+        "explores budget // (iterations x horizon) episodes",
+    )
+    probe.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=20,
+        metavar="N",
+        help="evaluation episodes after each iteration",
+    )
+    probe.add_argument(
+        "--sticky-episodes",
+        type=int,
+        default=20,
+        metavar="N",
+        help="episodes of each sticky-action evaluation of the final policies",
+    )
+    probe.add_argument(
+        "--workers", type=int, default=2, metavar="N", help="parts at a time (1: in-process)"
+    )
+    probe.add_argument("--no-ppo", action="store_true", help="leave out the PPO reference")
+    probe.add_argument(
+        "--env-kwargs",
+        default=None,
+        metavar="JSON",
+        help="a JSON object of keyword arguments for gymnasium.make",
+    )
+    probe.add_argument(
+        "--rebuild", action="store_true", help="only write the card of --out again, from its files"
+    )
+    probe.set_defaults(func=cmd_probe)
 
 
 def _version() -> str:

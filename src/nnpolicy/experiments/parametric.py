@@ -45,8 +45,12 @@ def train_ppo(
     seed: int,
     eval_episodes: int,
     folder: Path,
-) -> dict[str, float]:
-    """Train PPO for ``steps`` steps, evaluate it deterministically, write ``result.json``."""
+) -> dict[str, Any]:
+    """Train PPO for ``steps`` steps, evaluate it deterministically, write ``result.json``.
+
+    The result holds the means and, per evaluation episode, ``returns`` and ``successes``
+    (whether ``info["is_success"]`` held on a step).
+    """
     sb3 = require_baselines()
     from stable_baselines3.common.env_util import make_vec_env
 
@@ -81,13 +85,15 @@ def train_ppo(
         returns.append(total)
         norms.append(float(np.mean(episode_norms)))
         successes.append(reached)
-    result = {
+    result: dict[str, Any] = {
         "success_rate": float(np.mean(successes)),
         "return_mean": float(np.mean(returns)),
         "action_norm_mean": float(np.mean(norms)),
         "steps": steps,
         "envs": envs,
         "wall_time_s": time.perf_counter() - started,
+        "returns": returns,
+        "successes": successes,
     }
     folder.mkdir(parents=True, exist_ok=True)
     write_json_atomic(folder / RESULT_FILE, result)

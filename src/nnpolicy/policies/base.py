@@ -25,7 +25,7 @@ from nnpolicy.policies.key_scale import key_weights
 from nnpolicy.policies.noise import STEPWISE_KINDS, episode_noise
 from nnpolicy.policies.protocol import METRIC_COLUMNS, EvaluationResult
 from nnpolicy.rollout.episodes import Episode
-from nnpolicy.rollout.make import horizon, make_env, make_simulator
+from nnpolicy.rollout.make import check_success_info, horizon, make_env, make_simulator
 from nnpolicy.rollout.simulators import BatchSimulator
 
 __all__ = ["METRIC_COLUMNS", "EvaluationResult", "NNPolicy", "PredictState"]
@@ -80,6 +80,10 @@ class NNPolicy(ABC):
         self.action_size = int(self.action_space.shape[0])
         self.horizon = horizon(probe, self.config.action_repeat)
         probe.close()
+        if self.config.success == "info":
+            check_success_info(
+                self.env_id, self.env_kwargs, max_episode_steps=self.config.max_episode_steps
+            )
         self.buffer = Buffer(self.observation_size, self.action_size)
         self.index: NeighbourIndex = make_index(self.config.index, self.key_size)
         self.key_weights = key_weights(self)

@@ -18,6 +18,7 @@ from nnpolicy.validation import BIG, COUNT, Field, field_problems
 NOISE_KINDS = ("ou", "gaussian", "none", "coloured")
 POLICY_KINDS = ("nn1", "nn2")
 THRESHOLD_RULES = ("fixed", "top-k")
+SUCCESS_SIGNALS = ("return", "info")
 EMPTY_BUFFER_KINDS = ("uniform", "noise")
 
 
@@ -27,7 +28,12 @@ class NNConfig:
 
     threshold: float = 1.0
     """tau: an episode enters the buffer when its return is >= tau (with threshold_rule top-k,
-    the floor of a bar that rises); success in the metrics is always return >= tau."""
+    the floor of a bar that rises); success in the metrics is always return >= tau (with
+    success return)."""
+    success: str = "return"
+    """What makes an episode successful, for the buffer and for the metrics: return (its return
+    is >= tau, the paper) or info (the environment's info["is_success"] held on any step; tau is
+    then unused, and an environment that gives no is_success is refused)."""
     threshold_rule: str = "fixed"
     """fixed: the bar for entering the buffer is tau throughout (the paper). top-k: after each
     batch the buffer keeps its threshold_k highest-return episodes (equal returns: the newest
@@ -101,6 +107,11 @@ class NNConfig:
             )
         if not problems:
             problems.extend(self._empty_buffer_problems())
+        if not problems and self.success == "info" and self.threshold_rule != "fixed":
+            problems.append(
+                f"threshold_rule {self.threshold_rule} ranks episodes by return; with success "
+                "info use threshold_rule fixed"
+            )
         if problems:
             raise NNPolicyError("NNConfig: " + "; ".join(problems))
 
@@ -136,6 +147,7 @@ class NNConfig:
 
 CONFIG_FIELDS: dict[str, Field] = {
     "threshold": Field("float"),
+    "success": Field("str", choices=SUCCESS_SIGNALS),
     "threshold_rule": Field("str", choices=THRESHOLD_RULES),
     "threshold_k": Field("int", minimum=1, maximum=BIG),
     "train_episodes": COUNT,

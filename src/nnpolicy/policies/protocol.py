@@ -1,8 +1,9 @@
 """The paper's training protocol, apart from any one policy: iterations of collect, then evaluate.
 
 One iteration runs ``train_episodes`` training episodes (exploration noise on; the successful
-ones, return >= tau, or the rising bar of ``threshold_rule`` top-k, enter the buffer after each
-batch), then ``eval_episodes`` evaluation
+ones, return >= tau, or the rising bar of ``threshold_rule`` top-k, or with ``success`` info those
+whose ``info["is_success"]`` held, enter the buffer after each batch), then ``eval_episodes``
+evaluation
 episodes (noise off, buffer frozen), and reports one row of ``METRIC_COLUMNS``. A policy
 variant supplies retrieval only (``NNPolicy``'s abstract methods); everything here works for
 any of them.
@@ -141,8 +142,11 @@ def run_episodes(
         steps = sum(len(e.actions) for e in batch) * policy.config.action_repeat
         if explore:
             policy.env_steps += steps
-            bar = policy.admission_threshold  # the bar at the batch's start
-            policy.store([e for e in batch if e.total_return >= bar])
+            if c.success == "info":
+                policy.store([e for e in batch if e.reached_success])
+            else:
+                bar = policy.admission_threshold  # the bar at the batch's start
+                policy.store([e for e in batch if e.total_return >= bar])
         else:
             policy.eval_env_steps += steps
         episodes.extend(batch)
@@ -173,7 +177,7 @@ def learn(
         evaluation = run_episodes(
             policy, c.eval_episodes, EVALUATE, iteration, explore=False, on_episodes=on_episodes
         )
-        result = summary(evaluation, c.threshold)
+        result = summary(evaluation, c.threshold, c.success)
         policy.iterations_done += 1
         metrics = {
             "iteration": policy.iterations_done,
@@ -183,7 +187,7 @@ def learn(
             "action_norm_mean": result.action_norm_mean,
             "env_steps": policy.env_steps,
             "wall_time_s": time.perf_counter() - started,
-            "train_success_rate": success_rate(train, c.threshold),
+            "train_success_rate": success_rate(train, c.threshold, c.success),
             "buffer_episodes": policy.buffer.episodes,
             "eval_env_steps": policy.eval_env_steps,
         }
@@ -197,7 +201,8 @@ def evaluate(policy: NNPolicy, episodes: int = 100, sticky: float = 0.0) -> Eval
 
     Episodes are drawn from a stream of their own, so repeated calls agree.
     """
-    return summary(evaluation_episodes(policy, episodes, sticky), policy.config.threshold)
+    c = policy.config
+    return summary(evaluation_episodes(policy, episodes, sticky), c.threshold, c.success)
 
 
 def evaluation_episodes(
@@ -213,15 +218,15 @@ def evaluation_episodes(
     return ran
 
 
-def summary(episodes: list[Episode], threshold: float) -> EvaluationResult:
-    """Success rate (return >= ``threshold``), mean return and mean action norm of ``episodes``.
+def summary(episodes: list[Episode], threshold: float, success: str = "return") -> EvaluationResult:
+    """Success rate (see ``succeeded``), mean return and mean action norm of ``episodes``.
 
     NaN for no episodes (an iteration with ``eval_episodes`` 0).
     """
     if not episodes:
         return EvaluationResult(float("nan"), float("nan"), float("nan"), 0, 0)
     return EvaluationResult(
-        success_rate=success_rate(episodes, threshold),
+        success_rate=success_rate(episodes, threshold, success),
         return_mean=float(np.mean([e.total_return for e in episodes])),
         action_norm_mean=float(np.mean([e.action_norm for e in episodes])),
         episodes=len(episodes),
@@ -229,6 +234,19 @@ def summary(episodes: list[Episode], threshold: float) -> EvaluationResult:
     )
 
 
-def success_rate(episodes: list[Episode], threshold: float) -> float:
-    """Share of ``episodes`` whose return reached ``threshold``."""
-    return float(np.mean([e.total_return >= threshold for e in episodes])) if episodes else 0.0
+def succeeded(episode: Episode, threshold: float, success: str = "return") -> bool:
+    """Whether ``episode`` succeeded (``NNConfig.success``).
+
+    success "return": its return is >= ``threshold``; "info": ``info["is_success"]`` held on
+    one of its steps.
+    """
+    if success == "info":
+        return episode.reached_success
+    return episode.total_return >= threshold
+
+
+def success_rate(episodes: list[Episode], threshold: float, success: str = "return") -> float:
+    """Share of ``episodes`` that succeeded (``succeeded``)."""
+    if not episodes:
+        return 0.0
+    return float(np.mean([succeeded(e, threshold, success) for e in episodes]))

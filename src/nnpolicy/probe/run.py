@@ -1,0 +1,430 @@
+"""Running a probe: random exploration, NN-1, NN-2 and PPO at one budget, over several seeds.
+
+Layout of a probe folder::
+
+    probe.json                   the settings (a later probe of the folder must agree)
+    runs/random/seed0/random.json  every exploring episode's return, length and is_success
+    runs/nn1/seed0/              an NN-1 run folder (``nnpolicy train``'s), with sticky.json
+    runs/nn2/seed0/              the same for NN-2
+    runs/ppo/seed0/result.json   Stable-Baselines3 PPO at the same budget (nnpolicy[baselines])
+    card.md, card.json, card.png the difficulty card, written from the files above alone
+
+Every part is written whole or resumed: the NN runs are run folders (checkpointed every
+iteration, resumed where they stopped), the random and PPO results are written atomically when
+they end, so a stopped probe run again does only what is missing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import json
+import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.files import LOCK_FILE, locked, write_json_atomic
+from nnpolicy.policies.config import SUCCESS_SIGNALS, NNConfig
+from nnpolicy.validation import BIG, POSITIVE, Field, check_fields, check_value
+
+PROBE_FILE = "probe.json"
+PROBE_FORMAT = "nnpolicy-probe"
+RANDOM_FILE = "random.json"
+STICKY_LEVELS = (0.0, 0.05, 0.25, 0.5)
+"""The sticky-action probabilities the final NN policies are evaluated at (0 for reference)."""
+KINDS = ("random", "nn1", "nn2", "ppo")
+
+
+@dataclass(frozen=True)
+class ProbeSettings:
+    """What a probe runs. ``horizon`` and ``train_episodes`` follow from the others.
+
+    Each seed's NN-1, NN-2 and random exploration get ``iterations`` iterations of
+    ``train_episodes`` exploring episodes, ``train_episodes = budget // (iterations * horizon)``:
+    at most ``budget`` environment steps of experience each (exactly that where no episode ends
+    before its horizon). PPO trains for ``budget`` steps.
+    """
+
+    env_id: str
+    success: str
+    """return (an episode succeeds when its return is >= ``threshold``) or info
+    (``info["is_success"]`` held on one of its steps)."""
+    threshold: float | None
+    budget: int
+    """Environment steps of experience per seed and method."""
+    seeds: int
+    iterations: int
+    eval_episodes: int
+    """Evaluation episodes after every iteration (noise off, buffer frozen), as in training."""
+    sticky_episodes: int
+    """Episodes of each sticky-action evaluation of the final policies."""
+    ppo: bool
+    """Whether the PPO reference runs (asked for, and Stable-Baselines3 installed)."""
+    horizon: int
+    """Environment steps of the longest episode."""
+    train_episodes: int
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def config(self, seed: int) -> NNConfig:
+        """The NN config of one seed (the paper's defaults otherwise)."""
+        return NNConfig(
+            threshold=1.0 if self.threshold is None else self.threshold,
+            success=self.success,
+            train_episodes=self.train_episodes,
+            eval_episodes=self.eval_episodes,
+            seed=seed,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data for ``probe.json``."""
+        return {"format": PROBE_FORMAT, **dataclasses.asdict(self)}
+
+    @classmethod
+    def from_dict(cls, data: Any, where: Path) -> ProbeSettings:
+        """Rebuild from ``probe.json``, with errors that name the file and the field."""
+        if not isinstance(data, dict) or data.get("format") != PROBE_FORMAT:
+            raise NNPolicyError(f"{where} is not an nnpolicy probe file")
+        check_fields(data, SETTINGS_FIELDS, str(where))
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{name: data[name] for name in names if name in data})
+
+
+SETTINGS_FIELDS = {
+    "env_id": Field("str"),
+    "success": Field("str", choices=SUCCESS_SIGNALS),
+    "threshold": Field("float", optional=True),
+    "budget": POSITIVE,
+    "seeds": Field("int", minimum=1, maximum=1000),
+    "iterations": Field("int", minimum=1, maximum=10_000),
+    "eval_episodes": POSITIVE,
+    "sticky_episodes": POSITIVE,
+    "ppo": Field("bool"),
+    "horizon": POSITIVE,
+    "train_episodes": POSITIVE,
+    "env_kwargs": Field("dict"),
+}
+COMPARED = (
+    "env_id",
+    "success",
+    "threshold",
+    "budget",
+    "iterations",
+    "eval_episodes",
+    "sticky_episodes",
+    "horizon",
+    "train_episodes",
+    "env_kwargs",
+)
+"""The settings a probe folder's runs depend on: a later probe of the folder must agree on
+them (it may ask for more or fewer seeds, and for PPO or not)."""
+
+
+@dataclass(frozen=True)
+class Job:
+    """One part of a probe: a method on one seed, in its own folder under ``runs/``."""
+
+    kind: str
+    seed: int
+
+    @property
+    def name(self) -> str:
+        """Its folder, relative to the probe folder."""
+        return f"runs/{self.kind}/seed{self.seed}"
+
+
+def baselines_installed() -> bool:
+    """Whether Stable-Baselines3 and torch can be imported (``nnpolicy[baselines]``)."""
+    return all(
+        importlib.util.find_spec(name) is not None for name in ("stable_baselines3", "torch")
+    )
+
+
+def plan_probe(
+    env_id: str,
+    *,
+    threshold: float | None = None,
+    success: str = "return",
+    budget: int = 100_000,
+    seeds: int = 5,
+    iterations: int = 10,
+    eval_episodes: int = 20,
+    sticky_episodes: int = 20,
+    ppo: bool = True,
+    env_kwargs: dict[str, Any] | None = None,
+) -> ProbeSettings:
+    """Check a probe's arguments against the task and derive its settings (writes nothing).
+
+    Refused: a success signal other than return or info; success return without a threshold,
+    or info with one; a task the NN policies cannot drive (a discrete action space, say); with
+    success info, a task whose steps give no ``info["is_success"]``; and a budget smaller than
+    one episode per iteration.
+    """
+    from nnpolicy.rollout.make import check_success_info, horizon, make_env
+
+    check_value(success, Field("str", choices=SUCCESS_SIGNALS), "--success")
+    if success == "return" and threshold is None:
+        raise NNPolicyError(
+            "say what success is: --threshold X (an episode's return >= X) or --success info "
+            "(the task's info['is_success'])"
+        )
+    if success == "info" and threshold is not None:
+        raise NNPolicyError(
+            "--threshold judges success by return; leave it out with --success info"
+        )
+    if threshold is not None:
+        check_value(threshold, Field("float"), "--threshold")
+    for value, rule, name in (
+        (budget, Field("int", minimum=1, maximum=BIG), "--budget"),
+        (seeds, SETTINGS_FIELDS["seeds"], "--seeds"),
+        (iterations, SETTINGS_FIELDS["iterations"], "--iterations"),
+        (eval_episodes, Field("int", minimum=1, maximum=100_000), "--eval-episodes"),
+        (sticky_episodes, Field("int", minimum=1, maximum=100_000), "--sticky-episodes"),
+    ):
+        check_value(value, rule, name)
+    kwargs = dict(env_kwargs or {})
+    env = make_env(env_id, kwargs)
+    steps = horizon(env, 1)
+    env.close()
+    if success == "info":
+        check_success_info(env_id, kwargs)
+    per_iteration = budget // iterations
+    if per_iteration < steps:
+        raise NNPolicyError(
+            f"a budget of {budget:,} environment steps is less than one episode ({steps:,} "
+            f"steps) per iteration over {iterations} iterations; give --budget "
+            f"{steps * iterations} or more, or fewer --iterations"
+        )
+    return ProbeSettings(
+        env_id=env_id,
+        success=success,
+        threshold=None if threshold is None else float(threshold),
+        budget=int(budget),
+        seeds=int(seeds),
+        iterations=int(iterations),
+        eval_episodes=int(eval_episodes),
+        sticky_episodes=int(sticky_episodes),
+        ppo=bool(ppo) and baselines_installed(),
+        horizon=steps,
+        train_episodes=per_iteration // steps,
+        env_kwargs=kwargs,
+    )
+
+
+def read_settings(folder: Path) -> ProbeSettings:
+    """The settings of the probe in ``folder``."""
+    path = folder / PROBE_FILE
+    if not path.is_file():
+        raise NNPolicyError(f"{folder} is not a probe folder: it has no {PROBE_FILE}")
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise NNPolicyError(f"{path} is not valid JSON ({error}); the file is damaged") from None
+    return ProbeSettings.from_dict(data, path)
+
+
+def jobs(settings: ProbeSettings) -> list[Job]:
+    """Every part of the probe, seed by seed."""
+    kinds = [kind for kind in KINDS if kind != "ppo" or settings.ppo]
+    return [Job(kind, seed) for seed in range(settings.seeds) for kind in kinds]
+
+
+def _check_folder(out: Path, settings: ProbeSettings) -> None:
+    """Refuse a folder that holds something other than a probe of the same settings."""
+    from nnpolicy.experiments.run_folder import check_out
+
+    check_out(out)
+    if (out / PROBE_FILE).is_file():
+        stored = read_settings(out)
+        differ = [
+            f"{name} {getattr(stored, name)!r} (asked: {getattr(settings, name)!r})"
+            for name in COMPARED
+            if getattr(stored, name) != getattr(settings, name)
+        ]
+        if differ:
+            raise NNPolicyError(
+                f"{out} holds a probe with {', '.join(differ)}; run it again with its settings, "
+                "or choose another --out"
+            )
+    elif out.is_dir() and any(path.name != LOCK_FILE for path in out.iterdir()):
+        raise NNPolicyError(f"{out} already holds files but no {PROBE_FILE}; choose another --out")
+
+
+def is_done(settings: ProbeSettings, job: Job, folder: Path) -> bool:
+    """Whether ``job``'s folder holds its finished result."""
+    if job.kind == "random":
+        return (folder / RANDOM_FILE).is_file()
+    from nnpolicy.experiments.backends import is_done as request_done
+
+    return request_done(request(settings, job), folder)
+
+
+def request(settings: ProbeSettings, job: Job) -> Any:
+    """The sweep request (``nnpolicy.experiments.suite.RunRequest``) of an NN or PPO job."""
+    from nnpolicy.experiments.suite import RunRequest
+
+    return RunRequest(
+        name=job.name,
+        experiment="probe",
+        task=settings.env_id,
+        variant=job.kind,
+        seed=job.seed,
+        env_id=settings.env_id,
+        policy=job.kind,
+        config=settings.config(job.seed),
+        iterations=settings.iterations if job.kind != "ppo" else 0,
+        env_kwargs=settings.env_kwargs,
+        sticky=STICKY_LEVELS if job.kind != "ppo" else (),
+        sticky_episodes=settings.sticky_episodes,
+        ppo_steps=settings.budget if job.kind == "ppo" else 0,
+    )
+
+
+def run_random(settings: ProbeSettings, seed: int, folder: Path) -> None:
+    """Uniform random exploration at the probe's budget: ``random.json`` in ``folder``.
+
+    These are the exploring episodes of an NN policy whose buffer stays empty (an empty buffer
+    takes each episode's uniform random actions): the same starts and the same actions as the
+    NN runs of the seed until their first success, whose episode is the same.
+    """
+    from nnpolicy.policies import NN1
+    from nnpolicy.rollout.episodes import TRAIN
+
+    policy = NN1(settings.env_id, settings.config(seed), env_kwargs=settings.env_kwargs)
+    returns: list[float] = []
+    lengths: list[int] = []
+    reached: list[bool] = []
+    walls: list[float] = []
+    for iteration in range(settings.iterations):
+        started = time.perf_counter()
+        episodes = policy.run_episodes(settings.train_episodes, TRAIN, iteration, explore=False)
+        walls.append(time.perf_counter() - started)
+        returns += [e.total_return for e in episodes]
+        lengths += [len(e.actions) for e in episodes]
+        reached += [e.reached_success for e in episodes]
+    folder.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(
+        folder / RANDOM_FILE,
+        {
+            "seed": seed,
+            "iterations": settings.iterations,
+            "train_episodes": settings.train_episodes,
+            "returns": returns,
+            "lengths": lengths,
+            "is_success": reached,
+            "iteration_wall_time_s": walls,
+        },
+    )
+
+
+def run_job(settings_data: dict[str, Any], kind: str, seed: int, folder: str) -> str:
+    """Do one job (in a worker, or in this process): its files appear in ``folder``."""
+    settings = ProbeSettings.from_dict(settings_data, Path(folder))
+    job = Job(kind, seed)
+    if kind == "random":
+        from nnpolicy.experiments.backends import limit_threads
+
+        limit_threads()
+        if not is_done(settings, job, Path(folder)):
+            run_random(settings, seed, Path(folder))
+        return job.name
+    from nnpolicy.experiments.backends import execute
+
+    return execute(request(settings, job), folder)
+
+
+def probe(
+    env_id: str,
+    out: Path,
+    *,
+    threshold: float | None = None,
+    success: str = "return",
+    budget: int = 100_000,
+    seeds: int = 5,
+    iterations: int = 10,
+    eval_episodes: int = 20,
+    sticky_episodes: int = 20,
+    ppo: bool = True,
+    workers: int = 2,
+    env_kwargs: dict[str, Any] | None = None,
+    on_plan: Callable[[list[Job]], None] | None = None,
+    on_done: Callable[[Job], None] | None = None,
+) -> Path:
+    """Probe how hard ``env_id`` is without optimisation; write its difficulty card in ``out``.
+
+    Runs, for each of ``seeds`` seeds and within ``budget`` environment steps of experience
+    each (``ProbeSettings``): uniform random exploration, NN-1 and NN-2 (``iterations``
+    iterations, ``eval_episodes`` evaluation episodes after each), the final NN policies under
+    sticky actions (``STICKY_LEVELS``, ``sticky_episodes`` episodes each), and with ``ppo``
+    and Stable-Baselines3 installed PPO for ``budget`` steps. Parts already done in ``out``
+    are kept, unfinished NN runs resumed. ``workers`` parts run at a time (1: in this
+    process). Then writes the card (``nnpolicy.probe.card.write_card``) and returns the path of
+    ``card.md``.
+    """
+    from nnpolicy.experiments.backends import check_workers
+    from nnpolicy.probe.card import write_card
+
+    check_workers(workers, "local")
+    settings = plan_probe(
+        env_id,
+        threshold=threshold,
+        success=success,
+        budget=budget,
+        seeds=seeds,
+        iterations=iterations,
+        eval_episodes=eval_episodes,
+        sticky_episodes=sticky_episodes,
+        ppo=ppo,
+        env_kwargs=env_kwargs,
+    )
+    _check_folder(out, settings)
+    out.mkdir(parents=True, exist_ok=True)
+    with locked(out):
+        _check_folder(out, settings)  # another probe may have written it meanwhile
+        write_json_atomic(out / PROBE_FILE, settings.to_dict())
+        planned = jobs(settings)
+        if on_plan is not None:
+            on_plan(planned)
+        pending = []
+        for job in planned:
+            if is_done(settings, job, out / job.name):
+                if on_done is not None:
+                    on_done(job)
+            else:
+                pending.append(job)
+        _run_jobs(settings, pending, out, workers, on_done)
+        return write_card(out)
+
+
+def _run_jobs(
+    settings: ProbeSettings,
+    pending: list[Job],
+    out: Path,
+    workers: int,
+    on_done: Callable[[Job], None] | None,
+) -> None:
+    data = settings.to_dict()
+    if workers == 1 or len(pending) <= 1:
+        for job in pending:
+            run_job(data, job.kind, job.seed, str(out / job.name))
+            if on_done is not None:
+                on_done(job)
+        return
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        running: dict[Future[str], Job] = {}
+        queue = list(pending)
+        while queue or running:
+            while queue and len(running) < workers:
+                job = queue.pop(0)
+                future = pool.submit(run_job, data, job.kind, job.seed, str(out / job.name))
+                running[future] = job
+            finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            for future in finished:
+                future.result()  # a failed part stops the probe with its own error
+                job = running.pop(future)
+                if on_done is not None:
+                    on_done(job)

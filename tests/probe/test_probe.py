@@ -1,0 +1,262 @@
+"""nnpolicy probe: the card end to end on real simulators at tiny budgets, its numbers recomputed
+from the run files, Dict observations and is_success, and bad input."""
+
+import importlib.util
+import json
+import shutil
+
+import numpy as np
+import pytest
+from goal_task import GOAL_TASK
+from scipy.stats import binomtest
+
+from nnpolicy.cli import main
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.policies import NN1, NNConfig
+from nnpolicy.probe import VERDICTS, card_data, probe, read_settings, write_card
+from nnpolicy.probe.card import verdict
+from nnpolicy.rollout.make import make_env
+
+POINT = "nnpolicy/PointMass-v0"
+TINY = dict(budget=6000, seeds=2, iterations=4, eval_episodes=10, sticky_episodes=10)
+HAS_DMC = all(importlib.util.find_spec(name) for name in ("shimmy", "dm_control"))
+HAS_SB3 = all(importlib.util.find_spec(name) for name in ("stable_baselines3", "torch"))
+DMC_TASK = "dm_control/cartpole-swingup_sparse-v0"
+
+
+@pytest.fixture(scope="module")
+def point_probe(tmp_path_factory):
+    out = tmp_path_factory.mktemp("probe") / "point"
+    probe(POINT, out, threshold=1.0, ppo=False, workers=1, **TINY)
+    return out
+
+
+def rows(path):
+    return [json.loads(line) for line in (path / "metrics.jsonl").read_text().splitlines()]
+
+
+def test_card_numbers_are_the_run_files(point_probe):
+    card = json.loads((point_probe / "card.json").read_text())
+    settings = read_settings(point_probe)
+    assert settings.train_episodes == 6000 // (4 * 30)
+    finals = {}
+    for kind in ("nn1", "nn2"):
+        runs = [rows(point_probe / f"runs/{kind}/seed{s}") for s in range(2)]
+        assert all(len(r) == 4 for r in runs)
+        assert all(r[-1]["env_steps"] <= 6000 for r in runs)
+        finals[kind] = [np.mean([row["eval_success_rate"] for row in r[-3:]]) for r in runs]
+        assert card[kind]["final_success"]["mean"] == pytest.approx(np.mean(finals[kind]))
+        assert card[kind]["per_seed_final_success"] == pytest.approx(finals[kind])
+        returns = [np.mean([row["eval_return_mean"] for row in r[-3:]]) for r in runs]
+        assert card[kind]["final_return"]["mean"] == pytest.approx(np.mean(returns))
+        # first success: the first iteration whose training episodes held one
+        firsts = []
+        for r in runs:
+            hit = next(i for i, row in enumerate(r) if row["train_success_rate"] > 0)
+            firsts.append(r[hit]["env_steps"])
+        first = card[kind]["first_success"]["env_steps"]
+        assert first["seeds"] == 2 and first["value"]["mean"] == pytest.approx(np.mean(firsts))
+        level = card[kind]["success_50"]["env_steps"]
+        reached = []
+        for r in runs:
+            hit = [row for row in r if row["eval_success_rate"] >= 0.5]
+            if hit:
+                reached.append(hit[0]["env_steps"])
+        assert level["seeds"] == len(reached)
+        if reached:
+            assert level["value"]["mean"] == pytest.approx(np.mean(reached))
+        sticky = [
+            json.loads((point_probe / f"runs/{kind}/seed{s}/sticky.json").read_text())
+            for s in range(2)
+        ]
+        for number, p in enumerate((0.0, 0.05, 0.25, 0.5)):
+            values = [
+                next(x["success_rate"] for x in records if x["sticky"] == p) for records in sticky
+            ]
+            assert card[kind]["sticky"][number]["sticky"] == p
+            assert card[kind]["sticky"][number]["success"]["mean"] == pytest.approx(np.mean(values))
+    gaps = np.array(finals["nn1"]) - np.array(finals["nn2"])
+    assert card["gap_nn1_minus_nn2"]["mean"] == pytest.approx(gaps.mean())
+    # random exploration: every exploring episode, success by the threshold
+    randoms = [
+        json.loads((point_probe / f"runs/random/seed{s}/random.json").read_text()) for s in range(2)
+    ]
+    won = np.concatenate([np.array(r["returns"]) >= 1.0 for r in randoms])
+    assert card["random"]["episodes"] == len(won) == 2 * 4 * 50
+    assert card["random"]["successes"] == won.sum()
+    ci = binomtest(int(won.sum()), len(won)).proportion_ci(method="exact")
+    assert card["random"]["chance_low"] == pytest.approx(ci.low)
+    assert card["verdict"] == verdict(card)
+    assert card["verdict"] == VERDICTS[1]  # the toy is solved open loop
+    text = (point_probe / "card.md").read_text()
+    assert f"**Verdict: {VERDICTS[1]}" in text
+    assert (point_probe / "card.png").stat().st_size > 10_000
+
+
+def test_random_exploration_is_the_nn_runs_until_their_first_success(point_probe):
+    """An empty buffer explores with the episode's random actions: the same episodes."""
+    for seed in range(2):
+        data = json.loads((point_probe / f"runs/random/seed{seed}/random.json").read_text())
+        first = int(np.argmax(np.array(data["returns"]) >= 1.0))
+        iteration = first // data["train_episodes"]
+        for kind in ("nn1", "nn2"):
+            r = rows(point_probe / f"runs/{kind}/seed{seed}")
+            hit = next(i for i, row in enumerate(r) if row["train_success_rate"] > 0)
+            assert hit == iteration
+            before = sum(data["lengths"][: iteration * data["train_episodes"]])
+            if iteration > 0:
+                assert r[iteration - 1]["env_steps"] == before
+
+
+def test_card_rebuilds_from_the_folder_alone(point_probe, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(point_probe, copy)
+    for name in ("card.json", "card.md", "card.png"):
+        (copy / name).unlink()
+    write_card(copy)
+    assert (copy / "card.json").read_text() == (point_probe / "card.json").read_text()
+    assert (copy / "card.md").read_text() == (point_probe / "card.md").read_text()
+    assert main(["probe", "--out", str(copy), "--rebuild"]) == 0
+
+
+def test_a_stopped_probe_resumes_what_is_missing(point_probe, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(point_probe, copy)
+    random0 = copy / "runs/random/seed0/random.json"
+    before = json.loads(random0.read_text())
+    random0.unlink()
+    (copy / "runs/nn2/seed1/sticky.json").unlink()
+    with pytest.raises(NNPolicyError, match="has not finished"):
+        card_data(copy)
+    probe(POINT, copy, threshold=1.0, ppo=False, workers=1, **TINY)
+    after = json.loads(random0.read_text())
+    assert after["returns"] == before["returns"] and after["lengths"] == before["lengths"]
+    same = ("nn1", "nn2", "gap_nn1_minus_nn2", "verdict")
+    new, old = card_data(copy), json.loads((point_probe / "card.json").read_text())
+    for key in same:
+        assert new[key] == old[key]
+    assert new["random"]["successes"] == old["random"]["successes"]
+
+
+def test_a_probe_of_other_settings_is_refused(point_probe, capsys):
+    code = main(
+        ["probe", "--env", POINT, "--threshold", "1", "--budget", "3000", "--iterations", "4"]
+        + ["--out", str(point_probe), "--no-ppo"]
+    )
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "budget 6000 (asked: 3000)" in err
+
+
+def test_cli_probe_writes_the_card(tmp_path, capsys):
+    out = tmp_path / "cli"
+    code = main(
+        ["probe", "--env", POINT, "--threshold", "1", "--budget", "1500", "--iterations", "1"]
+        + ["--seeds", "1", "--eval-episodes", "5", "--sticky-episodes", "5", "--no-ppo"]
+        + ["--workers", "1", "--out", str(out)]
+    )
+    assert code == 0, capsys.readouterr().err
+    assert "card:" in capsys.readouterr().out
+    assert json.loads((out / "card.json").read_text())["settings"]["budget"] == 1500
+
+
+def test_dict_observations_and_is_success_on_a_task_of_our_own(tmp_path):
+    """Dict observations (the goal kept in the key), reward -1 a step, success from info."""
+    env = make_env(GOAL_TASK)
+    assert env.observation_space.shape == (8,)  # observation 4, achieved 2, desired 2
+    policy = NN1(GOAL_TASK, NNConfig(success="info"))
+    assert policy.observation_size == 8 and policy.key_size == 8
+    out = tmp_path / "goal"
+    probe(GOAL_TASK, out, success="info", ppo=False, workers=1, **TINY)
+    card = json.loads((out / "card.json").read_text())
+    randoms = [json.loads((out / f"runs/random/seed{s}/random.json").read_text()) for s in (0, 1)]
+    flags = np.concatenate([r["is_success"] for r in randoms])
+    assert card["random"]["successes"] == flags.sum() > 0
+    assert all(ret < 0 for r in randoms for ret in r["returns"])  # -1 a step until success
+    assert card["nn1"]["final_success"]["mean"] > 0.5
+    assert "info['is_success']" in (out / "card.md").read_text()
+
+
+@pytest.mark.skipif(not HAS_DMC, reason="needs nnpolicy[dmc]")
+def test_dm_control_task_flattened_and_probed(tmp_path, capsys):
+    env = make_env(DMC_TASK)
+    assert env.observation_space.shape == (5,)  # position 3 + velocity 2
+    assert env.spec.max_episode_steps == 1000
+    env.close()
+    # the suite gives no info['is_success']
+    code = main(["probe", "--env", DMC_TASK, "--success", "info", "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "is_success" in err
+    out = tmp_path / "dmc"
+    probe(
+        DMC_TASK,
+        out,
+        threshold=1.0,
+        budget=1000,
+        seeds=1,
+        iterations=1,
+        eval_episodes=1,
+        sticky_episodes=1,
+        ppo=False,
+        workers=1,
+    )
+    card = json.loads((out / "card.json").read_text())
+    assert card["random"]["episodes"] == 1
+    assert card["verdict"] in VERDICTS
+
+
+@pytest.mark.skipif(not HAS_SB3, reason="needs nnpolicy[baselines]")
+def test_ppo_reference_at_the_same_budget(tmp_path):
+    out = tmp_path / "ppo"
+    probe(
+        POINT,
+        out,
+        threshold=1.0,
+        budget=1500,
+        seeds=1,
+        iterations=1,
+        eval_episodes=5,
+        sticky_episodes=5,
+        workers=1,
+    )
+    result = json.loads((out / "runs/ppo/seed0/result.json").read_text())
+    card = json.loads((out / "card.json").read_text())
+    assert result["steps"] == card["ppo"]["steps"] == 1500
+    expected = np.mean(np.array(result["returns"]) >= 1.0)
+    assert card["ppo"]["final_success"]["mean"] == pytest.approx(expected)
+    assert "PPO (Stable-Baselines3, 1,500 steps)" in (out / "card.md").read_text()
+
+
+BAD = [
+    (["--env", "CartPole-v1", "--threshold", "100"], "Discrete action space"),
+    (["--env", "Pendulum-v1", "--success", "info"], "is_success"),
+    (["--env", POINT, "--threshold", "1", "--budget", "100"], "less than one episode"),
+    (["--env", POINT], "--threshold X"),
+    (["--env", POINT, "--success", "info", "--threshold", "1"], "leave it out"),
+    (["--env", POINT, "--threshold", "1", "--seeds", "0"], "--seeds"),
+    (["--env", POINT, "--threshold", "nan"], "--threshold"),
+    (["--env", POINT, "--threshold", "1", "--workers", "0"], "--workers"),
+    (["--threshold", "1"], "--env"),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), BAD, ids=[m for _, m in BAD])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
+    out = tmp_path / "out"
+    code = main(["probe", *args, "--no-ppo", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert message in err
+    assert not out.exists()
+
+
+def test_success_info_fills_the_buffer_where_a_return_threshold_would_not():
+    with pytest.raises(NNPolicyError, match="threshold_rule"):
+        NNConfig(success="info", threshold_rule="top-k")
+    config = NNConfig(train_episodes=50, eval_episodes=5, seed=1)
+    by_return = NN1(GOAL_TASK, config).learn(2)  # returns are negative: tau 1 is never met
+    assert by_return.buffer.episodes == 0
+    by_info = NN1(GOAL_TASK, NNConfig(**{**config.to_dict(), "success": "info"})).learn(2)
+    assert by_info.buffer.episodes > 0
+    assert all(r > -30 for r in by_info.buffer.episode_returns())  # reached before the horizon
+    assert main(["train", "--env", POINT, "--success", "nope", "--out", "x"]) == 2
