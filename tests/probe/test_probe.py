@@ -260,3 +260,13 @@ def test_success_info_fills_the_buffer_where_a_return_threshold_would_not():
     assert by_info.buffer.episodes > 0
     assert all(r > -30 for r in by_info.buffer.episode_returns())  # reached before the horizon
     assert main(["train", "--env", POINT, "--success", "nope", "--out", "x"]) == 2
+
+
+def test_a_dm_control_id_without_the_extra_names_it(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(__import__("sys").modules, "shimmy", None)  # as if not installed
+    code = main(
+        ["probe", "--env", "dm_control/nothing-v0", "--threshold", "1"]
+        + ["--out", str(tmp_path / "x")]
+    )
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "nnpolicy[dmc]" in err
