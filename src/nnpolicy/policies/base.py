@@ -18,6 +18,7 @@ import numpy as np
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.index import NeighbourIndex, make_index
 from nnpolicy.policies import protocol
+from nnpolicy.policies.archive import NoveltyArchive, observation_spread
 from nnpolicy.policies.buffer import Buffer
 from nnpolicy.policies.config import NNConfig
 from nnpolicy.policies.instances import settings_from_instance
@@ -87,6 +88,14 @@ class NNPolicy(ABC):
         self.buffer = Buffer(self.observation_size, self.action_size)
         self.index: NeighbourIndex = make_index(self.config.index, self.key_size)
         self.key_weights = key_weights(self)
+        self.archive: NoveltyArchive | None = None  # return-then-explore (archive_size)
+        if self.config.archive_size > 0:
+            env = self.make_env()
+            spread = observation_spread(env, self.config.seed)
+            env.close()
+            varies = spread > 1e-9 * max(float(spread.max()), 1e-300)
+            width = np.where(varies, spread * self.config.archive_cell, 0.0)
+            self.archive = NoveltyArchive(self.config.archive_size, width)
         # the bar a training episode's return must reach to enter the buffer: tau, or under
         # threshold_rule top-k the bar that rises with the buffer (see ``prune``)
         self.admission_threshold = float(self.config.threshold)

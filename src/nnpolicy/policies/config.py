@@ -76,6 +76,18 @@ class NNConfig:
     """empty_buffer noise: the noise's sigma while the buffer is empty; unset (None) uses
     noise_sigma. Once an episode is stored, exploration is the retrieved action plus noise at
     noise_sigma, as always."""
+    archive_size: int = 0
+    """Return-then-explore while the buffer is empty: keep the archive_size exploring episodes
+    that reached the most novel states (1 / sqrt(count) of the rarest coarse cell of the
+    normalised observation space they visited), and start a share of the exploring episodes by
+    replaying, open loop, the nearest archived episode's actions up to its rarest cell; 0: off
+    (the paper). Evaluation is unaffected."""
+    archive_share: float = 0.5
+    """archive_size above 0: the chance that an exploring episode returns first, once the
+    archive holds an episode."""
+    archive_cell: float = 0.5
+    """archive_size above 0: the width of a cell in each observation dimension, in that
+    dimension's standard deviation over random episodes (measured from the seed)."""
     history: int = 4
     """NN-2: observations in a state history (the current one and the ones before it)."""
     buffer_size: int | None = None
@@ -161,6 +173,9 @@ CONFIG_FIELDS: dict[str, Field] = {
     "explore_repeat_max": Field("int", minimum=1, maximum=10_000),
     "empty_buffer": Field("str", choices=EMPTY_BUFFER_KINDS),
     "empty_buffer_sigma": Field("float", minimum=0.0, maximum=1e3, optional=True),
+    "archive_size": Field("int", minimum=0, maximum=10_000),
+    "archive_share": Field("float", minimum=0.0, maximum=1.0),
+    "archive_cell": Field("float", above=0.0, maximum=1e3),
     "history": Field("int", minimum=1, maximum=10_000),
     "buffer_size": Field("int", minimum=1, maximum=BIG, optional=True),
     "batch_episodes": Field("int", minimum=1, maximum=100_000),

@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 
+from nnpolicy.policies.archive import Returning, return_draw
 from nnpolicy.policies.noise import episode_noise
 from nnpolicy.rollout.episodes import (
     EVALUATE,
@@ -138,7 +139,19 @@ def run_episodes(
         ]
         if alone:
             plans = [noise_alone(plan, policy.action_space) for plan in plans]
-        batch = run_batch(simulator, plans, retriever, policy.action_space)
+        archive = policy.archive if explore and retriever is None else None
+        runner: Any = retriever
+        if archive is not None and len(archive) > 0:
+            # return-then-explore: some episodes replay an archived prefix, then explore
+            returning = np.array(
+                [return_draw(c.seed, phase, iteration, n) < c.archive_share for n in numbers]
+            )
+            actions = np.stack([plan.random_actions for plan in plans])
+            plans = [replace(plan, noise=np.zeros_like(plan.noise)) for plan in plans]
+            runner = Returning(archive, actions, returning)
+        batch = run_batch(simulator, plans, runner, policy.action_space)
+        if archive is not None:
+            archive.offer(batch)
         steps = sum(len(e.actions) for e in batch) * policy.config.action_repeat
         if explore:
             policy.env_steps += steps

@@ -52,6 +52,7 @@ META_FIELDS = {
     "eval_env_steps": Field("int", minimum=0, maximum=10**18, optional=True),
     "buffer_sha256": Field("str"),
     "admission_threshold": Field("float", optional=True),
+    "archive": Field("dict", optional=True),
 }
 INDEX_FIELDS = {
     "backend": Field("str", choices=("exact", "ivf")),
@@ -134,6 +135,8 @@ def save_policy(policy: NNPolicy, folder: Path) -> Path:
         "index": policy.index.describe(),
         "index_state": index,
     }
+    if policy.archive is not None:
+        meta["archive"] = policy.archive.state()
     write_json_atomic(folder / META_FILE, meta)
     remove_unreferenced(folder, meta)
     return folder
@@ -277,6 +280,13 @@ def load_policy(folder: Path, env_id: str | None = None) -> NNPolicy:
         raise NNPolicyError(
             f"{folder}: admission_threshold {bar!r} does not fit threshold {config.threshold!r} "
             f"under threshold_rule {config.threshold_rule}"
+        )
+    saved_archive = meta.get("archive")
+    if saved_archive is not None:
+        if policy.archive is None:
+            raise NNPolicyError(f"{folder}: {META_FILE} holds an archive but archive_size is 0")
+        policy.archive.restore(
+            saved_archive, policy.observation_size, policy.action_size, str(folder / META_FILE)
         )
     saved_index = meta.get("index_state", {"backend": "exact"})
     if saved_index["backend"] == "ivf":
