@@ -13,6 +13,7 @@ FIG2_FINAL_SUCCESS: dict[tuple[str, str], tuple[float, str]] = {
     ("SparseDoublePendulum", "nn2"): (0.90, "more than 90%"),
     ("SparseCartpoleSwingup", "nn2-repeat4"): (1.0, "near 100%, action repeat 4"),
     ("SparseHalfCheetah", "nn1"): (0.70, "more than 70%"),
+    ("SparseHalfCheetah", "nn2"): (0.70, "more than 70%"),
     ("SparseHalfCheetah", "nn2-capped"): (0.70, "more than 70%, capped buffer"),
     ("SparseMountainCar", "nn1"): (0.0, "failed"),
     ("SparseMountainCar", "nn2"): (0.0, "failed"),
