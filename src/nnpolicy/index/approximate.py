@@ -13,7 +13,7 @@ from typing import Any
 import faiss
 import numpy as np
 
-from nnpolicy.index.base import as_keys
+from nnpolicy.index.base import as_keys, check_k
 from nnpolicy.index.exact import FaissIndex, FlatIndex
 
 RECALL_QUERIES = 256
@@ -79,6 +79,23 @@ class IVFIndex(FaissIndex):
             )
             distances[missing], ids[missing] = again[:, 0], again_ids[:, 0]
         return distances, ids - self._removed
+
+    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Approximate ``k`` nearest stored keys of each query, nearest first, never missing.
+
+        A query whose probed cells hold fewer than ``k`` keys is searched again over every
+        cell, as ``search`` does for one.
+        """
+        k = check_k(k, len(self))
+        keys = as_keys(queries, self.dim)
+        distances, ids = self._index.search(keys, k)
+        missing = np.flatnonzero((ids < 0).any(axis=1))
+        if len(missing):
+            everywhere = faiss.SearchParametersIVF(nprobe=self.nlist)  # type: ignore[call-arg]
+            distances[missing], ids[missing] = self._index.search(
+                keys[missing], k, params=everywhere
+            )
+        return distances, ids.astype(np.int64) - self._removed
 
     def all_keys(self) -> np.ndarray:
         """Every stored key, in row order (16-bit rounded)."""
@@ -200,6 +217,12 @@ class AutoIndex:
         active = self._ivf if self._ivf is not None else self._exact
         assert active is not None
         return active.search(queries)
+
+    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` nearest stored keys of each query (approximate once switched)."""
+        active = self._ivf if self._ivf is not None else self._exact
+        assert active is not None
+        return active.knn(queries, k)
 
     def remove_first(self, count: int) -> None:
         """Remove the ``count`` oldest keys, from whichever backend is active."""

@@ -25,6 +25,14 @@ class NeighbourIndex(Protocol):
         """Squared distances and row numbers (both (b,)) of each query's nearest key."""
         ...
 
+    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Squared distances and rows (both (b, k)) of each query's ``k`` nearest keys.
+
+        Nearest first; ``k`` must be between 1 and the number of stored keys, so that every
+        row is a stored key. Column 0 need not equal ``search`` on exact ties.
+        """
+        ...
+
     def reset(self) -> None:
         """Remove every key."""
         ...
@@ -44,3 +52,12 @@ def as_keys(array: np.ndarray, dim: int) -> np.ndarray:
     if keys.ndim != 2 or keys.shape[1] != dim:
         raise ValueError(f"expected keys of shape (n, {dim}), got {keys.shape}")
     return keys
+
+
+def check_k(k: int, stored: int) -> int:
+    """``k`` as an int, refused unless 1 <= k <= ``stored`` (and the index is not empty)."""
+    if stored == 0:
+        raise ValueError("search in an empty index")
+    if not 1 <= int(k) <= stored:
+        raise ValueError(f"k must be between 1 and the {stored} stored keys, got {k}")
+    return int(k)

@@ -7,7 +7,7 @@ from typing import Any
 import faiss
 import numpy as np
 
-from nnpolicy.index.base import as_keys
+from nnpolicy.index.base import as_keys, check_k
 
 
 class FaissIndex:
@@ -29,6 +29,12 @@ class FaissIndex:
             raise ValueError("search in an empty index")
         distances, rows = self._index.search(as_keys(queries, self.dim), 1)
         return distances[:, 0], rows[:, 0].astype(np.int64)
+
+    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` nearest stored keys of each query, nearest first ((b, k) each)."""
+        k = check_k(k, len(self))
+        distances, rows = self._index.search(as_keys(queries, self.dim), k)
+        return distances, rows.astype(np.int64)
 
     def all_keys(self) -> np.ndarray:
         """Every stored key, in row order."""
@@ -80,6 +86,14 @@ class BruteForceIndex:
         distances = ((queries[:, None, :] - self._keys[None, :, :]) ** 2).sum(axis=2)
         rows = distances.argmin(axis=1)
         return distances[np.arange(len(queries)), rows], rows
+
+    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` nearest stored keys of each query, nearest first (ties: the first row)."""
+        k = check_k(k, len(self))
+        queries = np.asarray(queries, dtype=np.float64)
+        distances = ((queries[:, None, :] - self._keys[None, :, :]) ** 2).sum(axis=2)
+        rows = np.argsort(distances, axis=1, kind="stable")[:, :k]
+        return np.take_along_axis(distances, rows, axis=1), rows.astype(np.int64)
 
     def reset(self) -> None:
         """Remove every key."""

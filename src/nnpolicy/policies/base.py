@@ -41,7 +41,8 @@ class PredictState:
 
     retrieval: np.ndarray
     """The policy's retrieval state (NN-1: the retrieved actions, (n, horizon, act); NN-2:
-    the state histories, (n, history, obs))."""
+    the state histories, (n, history, obs); NN-1 with replan_drift: the stored step each row
+    follows next and the end of its stored episode, (n, 2) buffer rows)."""
     steps: np.ndarray
     """(n,) steps each row's episode has taken."""
     noise: np.ndarray
@@ -86,6 +87,9 @@ class NNPolicy(ABC):
                 self.env_id, self.env_kwargs, max_episode_steps=self.config.max_episode_steps
             )
         self.buffer = Buffer(self.observation_size, self.action_size)
+        self.step_index: NeighbourIndex | None = None
+        """An index over every stored observation, one row a step (NN-1 with replan_drift)."""
+        self.configure()
         self.index: NeighbourIndex = make_index(self.config.index, self.key_size)
         self.key_weights = key_weights(self)
         self.archive: NoveltyArchive | None = None  # return-then-explore (archive_size)
@@ -127,6 +131,10 @@ class NNPolicy(ABC):
     def act(self, state: Any, observations: np.ndarray, step: int, rows: np.ndarray) -> np.ndarray:
         """Retrieved actions for the batch rows ``rows`` at ``step``."""
 
+    def configure(self) -> None:
+        """Refuse the config options of other variants; set what depends on the options."""
+        return None
+
     # ----- environments -------------------------------------------------------------------
     def make_env(self, sticky: float = 0.0) -> gym.Env[np.ndarray, np.ndarray]:
         """A fresh copy of the policy's environment, with the protocol's wrappers."""
@@ -166,6 +174,8 @@ class NNPolicy(ABC):
         for episode in episodes:
             self.buffer.add(episode.observations, episode.actions, episode.rewards)
         self.index.add(self.index_keys(first_new))
+        if self.step_index is not None:
+            self.step_index.add(self.step_keys(first_new))
         self.prune()
         limit = self.config.buffer_size
         if limit is not None and self.buffer_units() > limit:
@@ -173,8 +183,11 @@ class NNPolicy(ABC):
             per_episode = self._units_per_episode().copy()  # the buffer shifts under a view
             excess = self.buffer_units() - limit
             drop = min(int(np.searchsorted(np.cumsum(per_episode), excess)) + 1, len(per_episode))
+            dropped_steps = int(self.buffer.lengths[:drop].sum())
             self.buffer.drop_oldest(drop)
             self.index.remove_first(int(per_episode[:drop].sum()))
+            if self.step_index is not None:
+                self.step_index.remove_first(dropped_steps)
 
     def prune(self) -> None:
         """Keep the buffer to ``threshold_rule``, and raise the bar with it.
@@ -208,12 +221,41 @@ class NNPolicy(ABC):
         self.index.reset()
         if self.buffer.episodes:
             self.index.add(self.index_keys(0))
+        self.rebuild_step_index()
+
+    def rebuild_step_index(self) -> None:
+        """Re-key the index over every stored observation, when the policy keeps one."""
+        if self.step_index is not None:
+            self.step_index.reset()
+            if self.buffer.episodes:
+                self.step_index.add(self.step_keys(0))
+
+    def step_keys(self, first_episode: int) -> np.ndarray:
+        """Every stored observation of episodes ``first_episode`` on, weighted by key_scale."""
+        first_row = int(self.buffer.lengths[:first_episode].sum())
+        return self.weighted_observations(self.buffer.observations[first_row:])
+
+    def weighted_observations(self, observations: np.ndarray) -> np.ndarray:
+        """``observations`` (n, obs) scaled as ``key_scale`` scales each observation."""
+        if self.key_weights is None:
+            return observations
+        return observations * self.key_weights
+
+    def key_multipliers(self) -> np.ndarray | None:
+        """What each number of a key is multiplied by before distances (None: nothing).
+
+        key_scale's weight of the observation dimension it holds (NN-2 adds history_decay).
+        """
+        if self.key_weights is None:
+            return None
+        return np.tile(self.key_weights, self.key_size // self.observation_size)
 
     def weighted(self, keys: np.ndarray) -> np.ndarray:
         """``keys`` (or queries) in the space the index measures distance in (``key_scale``)."""
-        if self.key_weights is None:
+        multipliers = self.key_multipliers()
+        if multipliers is None:
             return keys
-        return keys * np.tile(self.key_weights, self.key_size // self.observation_size)
+        return keys * multipliers
 
     def index_keys(self, first_episode: int) -> np.ndarray:
         """The keys of episodes ``first_episode`` on, as the index holds them."""
@@ -222,6 +264,10 @@ class NNPolicy(ABC):
     def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Squared distances and rows of the nearest stored key of each query (unweighted)."""
         return self.index.search(self.weighted(queries))
+
+    def search_k(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Squared distances and rows, (b, min(k, keys)), of each query's nearest stored keys."""
+        return self.index.knn(self.weighted(queries), min(int(k), len(self.index)))
 
     # ----- one step at a time -------------------------------------------------------------
     def predict(

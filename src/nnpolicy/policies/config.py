@@ -20,6 +20,7 @@ POLICY_KINDS = ("nn1", "nn2")
 THRESHOLD_RULES = ("fixed", "top-k")
 SUCCESS_SIGNALS = ("return", "info")
 EMPTY_BUFFER_KINDS = ("uniform", "noise")
+WEIGHTINGS = ("inverse-distance", "uniform")
 
 
 @dataclass(frozen=True)
@@ -102,6 +103,23 @@ class NNConfig:
     key_scale: str = "none"
     """Weights of the retrieval distance: none (plain Euclidean, as the paper) or std (each
     observation dimension divided by its spread on the task, measured from the seed)."""
+    replan_drift: float | None = None
+    """NN-1: unset (None) replays the retrieved episode open loop (the paper). A number makes
+    NN-1 closed loop: it follows the retrieved episode time-aligned while the current
+    observation stays within this Euclidean distance (in the key space, so divided by the
+    key_scale spreads) of the stored observation at the step it follows; past it, or past the
+    end of that episode, it re-retrieves the nearest stored observation of any episode at any
+    step and continues that episode from there. 0 re-retrieves at every step."""
+    neighbours: int = 1
+    """NN-2: how many nearest state histories decide each action (1: the paper)."""
+    weighting: str = "inverse-distance"
+    """NN-2 with neighbours above 1: how their actions combine: inverse-distance (weights 1 /
+    distance, normalised; neighbours at distance 0, if any, share all the weight) or uniform
+    (the plain mean)."""
+    history_decay: float = 1.0
+    """NN-2: the weight in the squared history distance of an observation of age a (0: the
+    current one) is history_decay^a, on top of key_scale; 1 weighs every observation alike
+    (the paper)."""
     action_repeat: int = 1
     """Issue each action this many times (the paper's Cart Pole used 4)."""
     max_episode_steps: int | None = None
@@ -185,6 +203,10 @@ CONFIG_FIELDS: dict[str, Field] = {
     "max_episode_steps": Field("int", minimum=1, maximum=BIG, optional=True),
     "simulator": Field("str", choices=SIMULATORS),
     "key_scale": Field("str", choices=KEY_SCALES),
+    "replan_drift": Field("float", minimum=0.0, optional=True),
+    "neighbours": Field("int", minimum=1, maximum=10_000),
+    "weighting": Field("str", choices=WEIGHTINGS),
+    "history_decay": Field("float", above=0.0, maximum=1.0),
 }
 """What each field of ``NNConfig`` must be: checked on every construction, so also on load."""
 

@@ -5,8 +5,9 @@ radians) outweighs one with a small range (a velocity), whatever either means fo
 ``key_scale="std"`` divides each observation dimension by its standard deviation, measured
 before any learning on episodes drawn from the seed: for NN-1, whose keys are initial
 observations, over ``RESETS`` initial observations; for NN-2, over every observation of
-``EPISODES`` episodes of uniform random actions. The weights are a function of the environment
-and the seed alone, so a loaded or resumed policy measures the same ones again.
+``EPISODES`` episodes of uniform random actions (so too for NN-1 with ``replan_drift``, closed
+loop, which compares observations along whole episodes). The weights are a function of the
+environment and the seed alone, so a loaded or resumed policy measures the same ones again.
 """
 
 from __future__ import annotations

@@ -6,7 +6,10 @@ from typing import ClassVar
 
 import numpy as np
 
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.index import make_index
 from nnpolicy.policies.base import NNPolicy
+from nnpolicy.policies.neighbours import drifted
 
 
 class NN1(NNPolicy):
@@ -17,10 +20,35 @@ class NN1(NNPolicy):
     a retrieved episode that was shorter than the new one, the action is the centre of the action
     space (zero for the normalised tasks): the stored episode says nothing about what comes next,
     and doing nothing adds no energy to the system.
+
+    With ``replan_drift`` set, NN-1 is closed loop (``begin`` and ``act`` of the replanning
+    variant below): it follows the retrieved episode while the current observation stays near
+    that episode's stored observation at the same step, and otherwise continues the episode of
+    the nearest stored observation from that observation's step.
     """
 
     open_loop: bool = True
     kind: ClassVar[str] = "nn1"
+
+    def configure(self) -> None:
+        """Refuse NN-2's options; with ``replan_drift``, closed loop and an index of all steps."""
+        c = self.config
+        wrong = [
+            name
+            for name, value, default in (
+                ("neighbours", c.neighbours, 1),
+                ("history_decay", c.history_decay, 1.0),
+            )
+            if value != default
+        ]
+        if wrong:
+            raise NNPolicyError(
+                f"{', '.join(wrong)} apply to NN-2 only; NN-1 retrieves one whole episode "
+                "(leave them at their defaults, or use --policy nn2)"
+            )
+        self.open_loop = c.replan_drift is None
+        if c.replan_drift is not None:
+            self.step_index = make_index(c.index, self.observation_size)
 
     @property
     def key_size(self) -> int:
@@ -40,10 +68,16 @@ class NN1(NNPolicy):
         return self.search(first_observations)[1]
 
     def begin(self, first_observations: np.ndarray) -> np.ndarray:
-        """The retrieved action sequences, (b, horizon, act), padded with the centre action."""
+        """The retrieved action sequences, (b, horizon, act), padded with the centre action.
+
+        With ``replan_drift``: (b, 2) buffer rows, the stored step each episode follows next
+        and the end (exclusive) of the stored episode it lies in.
+        """
         episodes = self.retrieve(first_observations)
-        plans = np.tile(self._centre(), (len(episodes), self.horizon, 1))
         starts, lengths = self.buffer.starts, self.buffer.lengths
+        if not self.open_loop:
+            return np.stack([starts[episodes], starts[episodes] + lengths[episodes]], axis=1)
+        plans = np.tile(self._centre(), (len(episodes), self.horizon, 1))
         for row, episode in enumerate(episodes):
             length = min(int(lengths[episode]), self.horizon)
             start = int(starts[episode])
@@ -57,10 +91,39 @@ class NN1(NNPolicy):
 
         Past the horizon (an environment that runs longer than the policy's, stepped through
         ``predict``) the action is the centre, as past the end of a shorter stored episode.
+        With ``replan_drift`` see ``replan``.
         """
+        if not self.open_loop:
+            return self.replan(state, observations, rows)
         if step >= state.shape[1]:
             return np.tile(self._centre(), (len(rows), 1))
         return state[rows, step]
+
+    def replan(self, state: np.ndarray, observations: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Follow each row's stored episode, re-retrieving the rows that drifted from it.
+
+        A row re-retrieves when its followed episode has no stored step left, or when the
+        Euclidean distance (key_scale applied) between ``observations`` and the stored
+        observation of the step it follows is above ``replan_drift``. All rows that
+        re-retrieve are searched in one batched query over every stored observation; each
+        continues the stored episode of its nearest one from that step. The action is the
+        stored action of the step followed, and every row then moves one stored step on.
+        """
+        assert self.step_index is not None and self.config.replan_drift is not None
+        cursor, end = state[rows, 0].copy(), state[rows, 1].copy()
+        inside = cursor < end
+        stored = self.buffer.observations[np.where(inside, cursor, 0)]
+        weighted = self.weighted_observations(observations)
+        again = drifted(
+            weighted, self.weighted_observations(stored), inside, self.config.replan_drift
+        )
+        if again.any():
+            _, found = self.step_index.search(weighted[again])
+            ends = np.cumsum(self.buffer.lengths)
+            cursor[again] = found
+            end[again] = ends[np.searchsorted(ends, found, side="right")]
+        state[rows, 0], state[rows, 1] = cursor + 1, end
+        return self.buffer.actions[cursor]
 
     def _centre(self) -> np.ndarray:
         return ((self.action_space.low + self.action_space.high) / 2.0).astype(np.float64)

@@ -6,7 +6,9 @@ from typing import ClassVar
 
 import numpy as np
 
+from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies.base import NNPolicy
+from nnpolicy.policies.neighbours import combined_actions
 
 
 def state_histories(observations: np.ndarray, history: int) -> np.ndarray:
@@ -27,10 +29,37 @@ class NN2(NNPolicy):
     used 4). The goal the paper lists in the tuple is part of the observation in every task here
     (Reacher observes its target), so it needs no field of its own. The return-to-go of every
     tuple is kept (``buffer.returns_to_go()``) but, as in the paper, not used for retrieval.
+
+    Beyond the paper (all off by default): ``neighbours`` above 1 combines the actions of that
+    many nearest histories (``weighting``), and ``history_decay`` below 1 weighs older
+    observations of a history less in the distance.
     """
 
     open_loop: bool = False
     kind: ClassVar[str] = "nn2"
+
+    def configure(self) -> None:
+        """Refuse NN-1's replan_drift."""
+        if self.config.replan_drift is not None:
+            raise NNPolicyError(
+                "replan_drift applies to NN-1 only; NN-2 retrieves at every step already "
+                "(leave it unset, or use --policy nn1)"
+            )
+
+    def key_multipliers(self) -> np.ndarray | None:
+        """key_scale's weights, times history_decay^(a/2) for the observation of age a.
+
+        A key is oldest first, so the observation at position p of h has age h - 1 - p; its
+        squared distance is weighted by history_decay^a.
+        """
+        base = super().key_multipliers()
+        decay = self.config.history_decay
+        if decay == 1.0:
+            return base
+        history = self.config.history
+        ages = np.repeat(np.arange(history - 1, -1, -1), self.observation_size)
+        factors = np.sqrt(decay) ** ages
+        return factors if base is None else base * factors
 
     @property
     def key_size(self) -> int:
@@ -61,9 +90,17 @@ class NN2(NNPolicy):
     def act(
         self, state: np.ndarray, observations: np.ndarray, step: int, rows: np.ndarray
     ) -> np.ndarray:
-        """Push ``observations`` into the histories of ``rows`` and retrieve their actions."""
+        """Push ``observations`` into the histories of ``rows`` and retrieve their actions.
+
+        With ``neighbours`` k above 1, the k nearest histories (all of them while fewer are
+        stored) in one batched query, their actions combined by ``weighting``.
+        """
         if step > 0:
             state[rows, :-1] = state[rows, 1:]
             state[rows, -1] = observations
-        _, tuples = self.search(state[rows].reshape(len(rows), -1))
-        return self.buffer.actions[tuples]
+        queries = state[rows].reshape(len(rows), -1)
+        if self.config.neighbours == 1:
+            _, tuples = self.search(queries)
+            return self.buffer.actions[tuples]
+        squared, nearest = self.search_k(queries, self.config.neighbours)
+        return combined_actions(self.buffer.actions[nearest], squared, self.config.weighting)

@@ -51,6 +51,7 @@ META_FIELDS = {
     "env_steps": Field("int", minimum=0, maximum=10**18),
     "eval_env_steps": Field("int", minimum=0, maximum=10**18, optional=True),
     "buffer_sha256": Field("str"),
+    "step_index_state": Field("dict", optional=True),
     "admission_threshold": Field("float", optional=True),
     "archive": Field("dict", optional=True),
 }
@@ -110,12 +111,7 @@ def save_policy(policy: NNPolicy, folder: Path) -> Path:
         ".npz",
         lambda handle: np.savez(handle, **arrays),  # type: ignore[arg-type]
     )
-    numbers, blob = index_state(policy.index)
-    index = {**numbers}
-    if blob is not None:
-        index["file"], index["sha256"] = _write_data_file(
-            folder, "index", ".faiss", lambda handle: handle.write(blob)
-        )
+    index = _index_record(folder, policy.index)
     meta = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -135,6 +131,8 @@ def save_policy(policy: NNPolicy, folder: Path) -> Path:
         "index": policy.index.describe(),
         "index_state": index,
     }
+    if policy.step_index is not None:  # NN-1 with replan_drift: the index of every step
+        meta["step_index_state"] = _index_record(folder, policy.step_index)
     if policy.archive is not None:
         meta["archive"] = policy.archive.state()
     write_json_atomic(folder / META_FILE, meta)
@@ -142,9 +140,21 @@ def save_policy(policy: NNPolicy, folder: Path) -> Path:
     return folder
 
 
+def _index_record(folder: Path, index: Any) -> dict[str, Any]:
+    """An index's saved numbers, with the name and checksum of its data file if it has one."""
+    numbers, blob = index_state(index)
+    record = {**numbers}
+    if blob is not None:
+        record["file"], record["sha256"] = _write_data_file(
+            folder, "index", ".faiss", lambda handle: handle.write(blob)
+        )
+    return record
+
+
 def remove_unreferenced(folder: Path, meta: dict[str, Any]) -> None:
     """Remove the data files and partial writes of ``folder`` that ``meta`` does not name."""
     keep = {arrays_file(meta), meta.get("index_state", {}).get("file")}
+    keep.add((meta.get("step_index_state") or {}).get("file"))
     remove_partials(folder)
     for old in [
         *folder.glob("buffer-*.npz"),
@@ -192,6 +202,8 @@ def read_meta(folder: Path) -> dict[str, Any]:
         if not DATA_FILE.fullmatch(meta["buffer_file"]):
             raise NNPolicyError(f"{meta_path}: buffer_file {meta['buffer_file']!r} is not a name")
         _check_index_state(meta["index_state"], meta_path)
+    if meta.get("step_index_state") is not None:
+        _check_index_state(meta["step_index_state"], meta_path)
     return meta
 
 
@@ -291,8 +303,10 @@ def load_policy(folder: Path, env_id: str | None = None) -> NNPolicy:
     saved_index = meta.get("index_state", {"backend": "exact"})
     if saved_index["backend"] == "ivf":
         _restore_index(policy, folder, saved_index)
+        policy.rebuild_step_index()
     else:
         policy.rebuild_index()
+    _restore_step_index(policy, folder, meta.get("step_index_state"))
     policy.iterations_done = int(meta["iterations_done"])
     policy.env_steps = int(meta["env_steps"])
     # saved before evaluation steps were counted apart (env_steps then held both): 0
@@ -300,8 +314,39 @@ def load_policy(folder: Path, env_id: str | None = None) -> NNPolicy:
     return policy
 
 
-def _restore_index(policy: NNPolicy, folder: Path, saved: dict[str, Any]) -> None:
-    """Take up the saved inverted file, so that the loaded policy searches as the saved one."""
+def _restore_step_index(policy: NNPolicy, folder: Path, saved: dict[str, Any] | None) -> None:
+    """Take up a saved inverted file of every step (NN-1 with replan_drift), if one was saved.
+
+    An exact one was rebuilt from the buffer with the main index. A saved one without
+    replan_drift in the config, or the other way round with an inverted file, is refused.
+    """
+    if saved is None:
+        if policy.step_index is not None and len(policy.step_index) > 0:
+            if str(policy.step_index.describe()["backend"]).startswith("ivf"):
+                raise NNPolicyError(
+                    f"{folder}: {META_FILE} holds no step_index_state, which replan_drift needs"
+                )
+        return
+    if policy.step_index is None:
+        raise NNPolicyError(
+            f"{folder}: {META_FILE} holds a step_index_state but the config has no replan_drift"
+        )
+    if saved["backend"] == "ivf":
+        _restore_index(policy, folder, saved, policy.step_index, policy.step_keys(0))
+
+
+def _restore_index(
+    policy: NNPolicy,
+    folder: Path,
+    saved: dict[str, Any],
+    target: Any = None,
+    keys: np.ndarray | None = None,
+) -> None:
+    """Take up the saved inverted file, so that the loaded policy searches as the saved one.
+
+    ``target`` and ``keys``: another index of the policy and its keys (default: the index of
+    its retrieval keys).
+    """
     path = folder / saved["file"]
     if not path.is_file():
         raise NNPolicyError(f"{folder} holds no {saved['file']}, which {META_FILE} names")
@@ -309,13 +354,13 @@ def _restore_index(policy: NNPolicy, folder: Path, saved: dict[str, Any]) -> Non
         raise NNPolicyError(
             f"{path} does not match the checksum in {META_FILE}: it was changed or damaged"
         )
-    restore = getattr(policy.index, "restore", None)
+    restore = getattr(policy.index if target is None else target, "restore", None)
     if restore is None:
         raise NNPolicyError(
             f"{folder} was saved with an approximate index but its config asks for "
             f"index {policy.config.index!r}"
         )
     try:
-        restore(saved, path.read_bytes(), policy.index_keys(0))
+        restore(saved, path.read_bytes(), policy.index_keys(0) if keys is None else keys)
     except (ValueError, RuntimeError) as error:
         raise NNPolicyError(f"{path} cannot be used: {error}") from None
