@@ -124,6 +124,17 @@ def test_egl_is_chosen_for_off_screen_rendering_only_without_a_display(monkeypat
     assert os.environ["MUJOCO_GL"] == "egl"
 
 
+@pytest.fixture
+def our_hook():
+    """nnpolicy's hook, whatever hook an earlier import installed (dm_control installs its own,
+    which nnpolicy leaves in place); the earlier one is put back after the test."""
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(None)
+    mujoco_hooks.route_warnings()
+    yield
+    mujoco.set_mju_user_warning(previous)
+
+
 def _unstable(env_id):
     env = gym.make(env_id)  # makes sure the task module, and so the hook, is loaded
     model = env.unwrapped.model
@@ -132,13 +143,13 @@ def _unstable(env_id):
     return model, data
 
 
-def test_other_mujoco_warnings_are_python_warnings():
+def test_other_mujoco_warnings_are_python_warnings(our_hook):
     model, data = _unstable("nnpolicy/SparseReacher-v0")
     with pytest.warns(MujocoWarning, match="Nan, Inf or huge value in QPOS"):
         mujoco.mj_checkPos(model, data)
 
 
-def test_a_mujoco_warning_made_an_error_does_not_abort_the_process(caplog):
+def test_a_mujoco_warning_made_an_error_does_not_abort_the_process(caplog, our_hook):
     model, data = _unstable("nnpolicy/SparseReacher-v0")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
