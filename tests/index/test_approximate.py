@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from nnpolicy.index import AutoIndex, IVFIndex, make_index, measured_recall
 
@@ -118,3 +119,23 @@ def test_a_saved_index_of_keys_with_large_and_small_numbers_restores():
     restored.restore(numbers, data, keys)
     queries = keys[::97] + 0.01
     assert np.array_equal(live.search(queries)[1], restored.search(queries)[1])
+
+
+def test_a_saved_index_with_small_keys_in_a_cell_centred_far_off_restores():
+    # like NN-2's Half-Cheetah histories: a history of the still start (norm about 0.4) added
+    # after the cells were trained on running ones lands in a cell centred far off, so its
+    # 16-bit residual is rounded on the scale of that centroid
+    rng = np.random.default_rng(3)
+    running = rng.normal(0.0, 1.0, (12_000, 16)) + 30.0
+    still = rng.normal(0.0, 0.1, (40, 16))
+    live = AutoIndex(16, switch_at=1_000)
+    live.add(running)
+    live.add(still)
+    keys = np.concatenate([running, still])
+    numbers, data = live.state()
+    restored = AutoIndex(16, switch_at=1_000)
+    restored.restore(numbers, data, keys)
+    queries = keys[::53] + 0.01
+    assert np.array_equal(live.search(queries)[1], restored.search(queries)[1])
+    with pytest.raises(ValueError, match="keys"):
+        AutoIndex(16, switch_at=1_000).restore(numbers, data, keys + 1.0)

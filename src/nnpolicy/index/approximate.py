@@ -279,9 +279,13 @@ class AutoIndex:
         stored = ivf._index.reconstruct_batch(sample + ivf._removed)
         expected = as_keys(keys[sample], self.dim)
         # Cells store each key's residual from its centroid in 16 bits: the rounding scales with
-        # the whole key (a velocity of 100 beside an angle of 0.2), so compare keys, not numbers.
+        # the whole residual (a velocity of 100 beside an angle of 0.2; a small key in a cell
+        # whose centroid lies far off), so compare whole keys, to the size of their residuals.
+        _, cells = ivf._quantizer.search(expected, 1)
+        residual = expected - ivf._quantizer.reconstruct_batch(cells[:, 0])
+        scale = np.maximum(np.linalg.norm(expected, axis=1), np.linalg.norm(residual, axis=1))
         error = np.linalg.norm(stored - expected, axis=1)
-        if np.any(error > 2e-3 * np.linalg.norm(expected, axis=1) + 1e-3):
+        if np.any(error > 2e-3 * scale + 1e-3):
             raise ValueError("the saved index does not hold the buffer's keys")
         self._ivf, self._exact = ivf, None
         self._trained_at = int(numbers["trained_at"])
