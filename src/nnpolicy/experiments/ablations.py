@@ -35,6 +35,8 @@ class Ablation:
     with the default is made at the group's iterations."""
     search_check: bool = False
     """Also evaluate each final policy with exact search over its keys (``search.json``)."""
+    seeds: int | None = None
+    """Fewer seeds than the study's (the first ones), for a setting too slow for all."""
 
 
 @dataclass(frozen=True)
@@ -107,6 +109,7 @@ ABLATIONS: tuple[Ablation, ...] = (
         "default",
         "the protocol as reproduced; each final policy evaluated with both searches",
         search_check=True,
+        seeds=3,  # about 35 s an iteration and 10 minutes of exact search per seed on one core
     ),
     Ablation(
         "SparseCartpoleSwingup",
@@ -154,7 +157,7 @@ def study_requests(study: Study) -> list[RunRequest]:
             raise NNPolicyError(
                 f"the study sets no iterations for {ablation.task} {ablation.policy}"
             )
-        for seed in range(study.seeds):
+        for seed in range(min(study.seeds, ablation.seeds or study.seeds)):
             config = NNConfig(
                 train_episodes=study.train_episodes,
                 eval_episodes=study.eval_episodes,
