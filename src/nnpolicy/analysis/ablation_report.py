@@ -83,8 +83,11 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
         paper = paper_values.FIG2_FINAL_SUCCESS.get((task, policy))
         length = study.iterations[(task, policy)]  # where every variant is compared
         longest = max(len(c) for runs in curves.values() for c in runs)
+        seeds = len(curves["default"])
         lines += [
-            f"## {task}, {policy.upper()} ({length} iterations)",
+            f"## {task}, {policy.upper()} ({length} iterations"
+            + (f", {seeds} seeds" if seeds != study.seeds else "")
+            + ")",
             "",
             f"The paper: {paper[0]:.2f} ({paper[1]})." if paper else "",
             "",
