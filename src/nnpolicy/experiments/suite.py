@@ -140,6 +140,7 @@ FULL = Scale(
     seeds=5,
     iterations={
         "SparseReacher": 60,
+        "SparseReacher/nn1": 100,
         "SparseHalfCheetah": 15,
         "SparseHalfCheetah/nn1": 40,
         "SparseCartpoleSwingup": 20,
@@ -159,8 +160,9 @@ FULL = Scale(
     tau_quantiles=(0.25, 0.5, 0.75, 0.9, 0.99),
     tau_episodes=500,
 )
-"""The paper's experiments at the paper's 5 seeds. Iterations: where the ablation study found
-each default's curve flat, or as far as the sweep's time allows (Half-Cheetah's NN-2)."""
+"""The paper's experiments at the paper's 5 seeds. Iterations: past where the ablation study
+found each default's curve flat, or as far as the sweep's time allows (Reacher's NN-1 still
+gained at 60 and Half-Cheetah's NN-1 at 30; Half-Cheetah's NN-2 costs most)."""
 
 QUICK = Scale(
     seeds=2,
