@@ -80,7 +80,10 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
         if "default" not in curves:
             continue
         found = True
-        paper = paper_values.FIG2_FINAL_SUCCESS.get((task, policy))
+        repeat = variants["default"][0].config.action_repeat
+        paper = paper_values.FIG2_FINAL_SUCCESS.get(
+            (task, policy if repeat == 1 else f"{policy}-repeat{repeat}")
+        )
         length = study.iterations[(task, policy)]  # where every variant is compared
         longest = max(len(c) for runs in curves.values() for c in runs)
         seeds = len(curves["default"])
