@@ -237,6 +237,17 @@ def _short(env_id: str) -> str:
     return env_id.removeprefix("nnpolicy/").removesuffix("-v0").removeprefix("Sparse")
 
 
+def _kind_rows(table: dict[str, Any], text: Callable[[dict[str, float]], str]) -> list[str]:
+    """One markdown row per exploration kind: its label, then ``text`` of its cell per task."""
+    tasks = [table["tasks"][env_id] for env_id in table["task_order"]]
+    return [
+        "| "
+        + " | ".join([kind["label"], *(text(task["cells"][kind["name"]]) for task in tasks)])
+        + " |"
+        for kind in table["kinds"]
+    ]
+
+
 def markdown(table: dict[str, Any], command: str) -> str:
     """The table as a Markdown page, naming the ``command`` that wrote it."""
     tasks = {env_id: table["tasks"][env_id] for env_id in table["task_order"]}
@@ -270,12 +281,7 @@ def markdown(table: dict[str, Any], command: str) -> str:
         header,
         "|---|" + "---|" * len(tasks),
     ]
-    for kind in table["kinds"]:
-        row = [kind["label"]]
-        for task in tasks.values():
-            c = task["cells"][kind["name"]]
-            row.append(f"{c['rate']:.3f} [{c['low']:.3f}, {c['high']:.3f}]")
-        lines.append("| " + " | ".join(row) + " |")
+    lines += _kind_rows(table, lambda c: f"{c['rate']:.3f} [{c['low']:.3f}, {c['high']:.3f}]")
     lines += [
         "",
         "Mean episode length (steps; an episode ends early on leaving Cart Pole's track, on "
@@ -284,11 +290,7 @@ def markdown(table: dict[str, Any], command: str) -> str:
         header,
         "|---|" + "---|" * len(tasks),
     ]
-    for kind in table["kinds"]:
-        row = [kind["label"]]
-        for task in tasks.values():
-            row.append(f"{task['cells'][kind['name']]['length_mean']:.0f}")
-        lines.append("| " + " | ".join(row) + " |")
+    lines += _kind_rows(table, lambda c: f"{c['length_mean']:.0f}")
     lines += ["", "| exploration | `nnpolicy train` flags |", "|---|---|"]
     for kind in table["kinds"]:
         flags = f"`{kind['flags']}`" if kind["flags"] else "(the default)"

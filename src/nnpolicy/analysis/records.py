@@ -8,6 +8,7 @@ it holds them. Nothing is typed in but the paper's own values (``paper_values``)
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections import defaultdict
@@ -82,6 +83,11 @@ class Sweep:
         self.root = root
         self.runs = root / "runs"
         self.requests = list(requests)
+
+    @functools.cached_property
+    def explored(self) -> dict[str, list[float]]:
+        """The exploring returns the sweep measured per dense task (none: empty), read once."""
+        return read_returns(self.root) or {}
 
     def finished(self, request: RunRequest) -> bool:
         """Whether the run's plain files show it finished."""
@@ -278,7 +284,7 @@ def fig3(sweep: Sweep) -> Fig3 | None:
         )
         result.records.append(dense)
         result.returns.setdefault(task, {})[PPO_LABELS[variant]] = dense
-    explored = read_returns(sweep.root) or {}
+    explored = sweep.explored
     for task in list(result.returns):
         values = explored.get(f"Dense{task}")
         if values:
@@ -337,7 +343,7 @@ def fig4(sweep: Sweep) -> Fig4 | None:
     groups = sweep.groups("fig4")
     if not groups:
         return None
-    explored = read_returns(sweep.root) or {}
+    explored = sweep.explored
     result = Fig4([])
     for task in sorted({task for task, _ in groups}):
         values = explored.get(task)
