@@ -216,3 +216,15 @@ def test_a_scale_with_an_unknown_task_or_quantile_is_refused():
         dataclasses.replace(QUICK, iterations={**QUICK.iterations, "Reacher/nn1": 3})
     with pytest.raises(NNPolicyError, match="tau_quantiles"):
         dataclasses.replace(QUICK, tau_quantiles=(1.5,))
+
+
+def test_a_damaged_exploration_returns_file_is_named_not_used(tmp_path):
+    from nnpolicy.experiments.thresholds import RETURNS_FILE, measured_returns
+
+    (tmp_path / RETURNS_FILE).write_text('{"DenseReacher": [')
+    with pytest.raises(NNPolicyError, match=RETURNS_FILE):
+        measured_returns(tmp_path, ["DenseReacher"], 4)
+    (tmp_path / RETURNS_FILE).write_text('{"DenseReacher": "many"}')
+    with pytest.raises(NNPolicyError, match="list of returns"):
+        measured_returns(tmp_path, ["DenseReacher"], 4)
+    assert (tmp_path / RETURNS_FILE).read_text() == '{"DenseReacher": "many"}'  # left as found

@@ -56,8 +56,8 @@ def train_ppo(
 
     started = time.perf_counter()
     env = make_env(env_id, env_kwargs)
-    # Sixteen environments a rollout and minibatches of 512 make PPO about three times faster
-    # per step on one core than one environment and minibatches of 64, at 2,048 steps a rollout.
+    # Sixteen environments a rollout and minibatches of 512 make PPO several times faster per
+    # step on one core than one environment and minibatches of 64, at 2,048 steps a rollout.
     envs = max(1, min(PPO_ENVS, steps // 1024))
     rollout = min(2048, steps) // envs * envs
     model = sb3.PPO(
