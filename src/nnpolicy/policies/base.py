@@ -135,6 +135,14 @@ class NNPolicy(ABC):
         """Refuse the config options of other variants; set what depends on the options."""
         return None
 
+    def record_replays(self, succeeded: np.ndarray) -> None:
+        """Learn how the exploring batch that just ended fared, one bool per episode.
+
+        Called before the batch's successes are stored; NN-1 counts each replayed episode's
+        outcome (``choose`` reliable, ``prune_unreliable``). Others learn nothing from it.
+        """
+        return None
+
     # ----- environments -------------------------------------------------------------------
     def make_env(self, sticky: float = 0.0) -> gym.Env[np.ndarray, np.ndarray]:
         """A fresh copy of the policy's environment, with the protocol's wrappers."""

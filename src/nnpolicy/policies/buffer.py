@@ -59,6 +59,9 @@ class Buffer:
         self._actions = GrowingArray((action_size,))
         self._rewards = GrowingArray(())
         self._lengths = GrowingArray((), dtype=np.int64)
+        # how each stored episode fared when replayed while exploring (NN-1's choose reliable)
+        self._replays = GrowingArray((), dtype=np.int64)
+        self._replay_successes = GrowingArray((), dtype=np.int64)
 
     @property
     def observations(self) -> np.ndarray:
@@ -79,6 +82,23 @@ class Buffer:
     def lengths(self) -> np.ndarray:
         """(episodes,): steps in each stored episode, oldest first."""
         return self._lengths.array
+
+    @property
+    def replays(self) -> np.ndarray:
+        """(episodes,): times each stored episode was replayed by an exploring NN-1 episode."""
+        return self._replays.array
+
+    @property
+    def replay_successes(self) -> np.ndarray:
+        """(episodes,): how many of those replays succeeded."""
+        return self._replay_successes.array
+
+    def record_replays(self, episodes: np.ndarray, succeeded: np.ndarray) -> None:
+        """Count one replay of each of ``episodes`` (numbers, repeats allowed) and its outcome."""
+        counts = np.bincount(episodes, minlength=self.episodes)
+        wins = np.bincount(episodes, weights=succeeded.astype(np.float64), minlength=self.episodes)
+        self._replays.array[:] += counts
+        self._replay_successes.array[:] += wins.astype(np.int64)
 
     @property
     def starts(self) -> np.ndarray:
@@ -112,13 +132,16 @@ class Buffer:
         self._actions.extend(actions)
         self._rewards.extend(rewards)
         self._lengths.extend(np.array([length]))
+        self._replays.extend(np.zeros(1, dtype=np.int64))
+        self._replay_successes.extend(np.zeros(1, dtype=np.int64))
 
     def drop_oldest(self, episodes: int) -> None:
         """Remove the ``episodes`` oldest episodes."""
         steps = int(self.lengths[:episodes].sum())
         for array in (self._observations, self._actions, self._rewards):
             array.drop_front(steps)
-        self._lengths.drop_front(episodes)
+        for per_episode in (self._lengths, self._replays, self._replay_successes):
+            per_episode.drop_front(episodes)
 
     def episode_returns(self) -> np.ndarray:
         """(episodes,): each stored episode's return, summed as ``Episode.total_return`` sums."""
@@ -136,7 +159,8 @@ class Buffer:
         steps = np.repeat(episodes, self.lengths)
         for array in (self._observations, self._actions, self._rewards):
             array.keep(steps)
-        self._lengths.keep(episodes)
+        for per_episode in (self._lengths, self._replays, self._replay_successes):
+            per_episode.keep(episodes)
 
     def state(self) -> dict[str, np.ndarray]:
         """The stored data as plain arrays (what a checkpoint saves)."""
@@ -145,14 +169,22 @@ class Buffer:
             "actions": self.actions.copy(),
             "rewards": self.rewards.copy(),
             "lengths": self.lengths.copy(),
+            "replays": self.replays.copy(),
+            "replay_successes": self.replay_successes.copy(),
         }
 
     @classmethod
     def from_state(cls, state: dict[str, np.ndarray]) -> Buffer:
-        """Rebuild a buffer from ``state`` (already validated by the loader)."""
+        """Rebuild a buffer from ``state`` (already validated by the loader).
+
+        A state without replay counts (saved before they were kept) starts them at zero.
+        """
         buffer = cls(state["observations"].shape[1], state["actions"].shape[1])
         buffer._observations.extend(state["observations"])
         buffer._actions.extend(state["actions"])
         buffer._rewards.extend(state["rewards"])
         buffer._lengths.extend(state["lengths"])
+        untried = np.zeros(len(state["lengths"]), dtype=np.int64)
+        buffer._replays.extend(state.get("replays", untried))
+        buffer._replay_successes.extend(state.get("replay_successes", untried))
         return buffer

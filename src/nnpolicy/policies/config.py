@@ -21,6 +21,9 @@ THRESHOLD_RULES = ("fixed", "top-k")
 SUCCESS_SIGNALS = ("return", "info")
 EMPTY_BUFFER_KINDS = ("uniform", "noise")
 WEIGHTINGS = ("inverse-distance", "uniform")
+CHOICE_RULES = ("nearest", "reliable", "least-effort")
+PRUNE_AFTER_REPLAYS = 4
+"""prune_unreliable judges a stored episode once it was replayed this many times."""
 
 
 @dataclass(frozen=True)
@@ -110,6 +113,18 @@ class NNConfig:
     key_scale spreads) of the stored observation at the step it follows; past it, or past the
     end of that episode, it re-retrieves the nearest stored observation of any episode at any
     step and continues that episode from there. 0 re-retrieves at every step."""
+    choose: str = "nearest"
+    """NN-1: which of its candidates nearest stored episodes (by initial observation) is
+    replayed: nearest (the paper); reliable, the highest replay score (successes + 1) /
+    (replays + 1) over the times exploring episodes replayed it, so an untried episode scores
+    1 as a perfect one does (optimism) and each failure lowers it; least-effort, the smallest
+    mean action norm. Ties go to the nearer. Not with replan_drift."""
+    candidates: int = 5
+    """NN-1 with choose reliable or least-effort: how many nearest stored episodes compete
+    (all of them while fewer are stored)."""
+    prune_unreliable: float = 0.0
+    """NN-1: after each exploring batch, a stored episode replayed at least 4 times whose
+    share of successful replays is below this leaves the buffer (0: none leaves; the paper)."""
     neighbours: int = 1
     """NN-2: how many nearest state histories decide each action (1: the paper)."""
     weighting: str = "inverse-distance"
@@ -204,6 +219,9 @@ CONFIG_FIELDS: dict[str, Field] = {
     "simulator": Field("str", choices=SIMULATORS),
     "key_scale": Field("str", choices=KEY_SCALES),
     "replan_drift": Field("float", minimum=0.0, optional=True),
+    "choose": Field("str", choices=CHOICE_RULES),
+    "candidates": Field("int", minimum=1, maximum=10_000),
+    "prune_unreliable": Field("float", minimum=0.0, maximum=1.0),
     "neighbours": Field("int", minimum=1, maximum=10_000),
     "weighting": Field("str", choices=WEIGHTINGS),
     "history_decay": Field("float", above=0.0, maximum=1.0),

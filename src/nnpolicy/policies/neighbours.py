@@ -1,4 +1,4 @@
-"""Actions from several neighbours, and the time-aligned drift test of NN-1's replanning.
+"""Actions from several neighbours, NN-1's choice among candidates, and its drift test.
 
 Both are small pure functions of arrays, so that each rule can be checked on its own.
 """
@@ -43,3 +43,13 @@ def drifted(
     """
     squared = ((observations - stored) ** 2).sum(axis=1)
     return ~inside | (squared > threshold * threshold)
+
+
+def chosen_candidates(nearest: np.ndarray, merit: np.ndarray) -> np.ndarray:
+    """Per query, the candidate of highest ``merit``; of equal merit, the nearer.
+
+    ``nearest`` (b, k) holds each query's candidate numbers, nearest first; ``merit`` one
+    number per candidate number.
+    """
+    best = np.argmax(merit[nearest], axis=1)  # the first of equal maxima: the nearest
+    return nearest[np.arange(len(nearest)), best]

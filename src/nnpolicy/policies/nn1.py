@@ -9,7 +9,8 @@ import numpy as np
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.index import make_index
 from nnpolicy.policies.base import NNPolicy
-from nnpolicy.policies.neighbours import drifted
+from nnpolicy.policies.config import PRUNE_AFTER_REPLAYS
+from nnpolicy.policies.neighbours import chosen_candidates, drifted
 
 
 class NN1(NNPolicy):
@@ -25,6 +26,10 @@ class NN1(NNPolicy):
     variant below): it follows the retrieved episode while the current observation stays near
     that episode's stored observation at the same step, and otherwise continues the episode of
     the nearest stored observation from that observation's step.
+
+    Open loop, NN-1 remembers how each stored episode fared when exploring episodes replayed
+    it (``Buffer.replays``): ``choose`` reliable replays the most reliable of the
+    ``candidates`` nearest, and ``prune_unreliable`` drops the stored episodes that keep failing.
     """
 
     open_loop: bool = True
@@ -41,6 +46,20 @@ class NN1(NNPolicy):
             )
             if value != default
         ]
+        if c.replan_drift is not None:
+            wrong_loop = [
+                name
+                for name, value, default in (
+                    ("choose", c.choose, "nearest"),
+                    ("prune_unreliable", c.prune_unreliable, 0.0),
+                )
+                if value != default
+            ]
+            if wrong_loop:
+                raise NNPolicyError(
+                    f"{', '.join(wrong_loop)} judge whole replays, and replan_drift follows "
+                    "several stored episodes in one episode; use one or the other"
+                )
         if wrong:
             raise NNPolicyError(
                 f"{', '.join(wrong)} apply to NN-2 only; NN-1 retrieves one whole episode "
@@ -49,6 +68,7 @@ class NN1(NNPolicy):
         self.open_loop = c.replan_drift is None
         if c.replan_drift is not None:
             self.step_index = make_index(c.index, self.observation_size)
+        self._replayed: np.ndarray | None = None  # the episodes the last ``begin`` retrieved
 
     @property
     def key_size(self) -> int:
@@ -64,8 +84,40 @@ class NN1(NNPolicy):
         return self.buffer.episodes
 
     def retrieve(self, first_observations: np.ndarray) -> np.ndarray:
-        """Stored episode numbers nearest to each of ``first_observations``."""
-        return self.search(first_observations)[1]
+        """The stored episode to replay from each of ``first_observations``: see ``choose``."""
+        rule = self.config.choose
+        if rule == "nearest":
+            return self.search(first_observations)[1]
+        _, nearest = self.search_k(first_observations, self.config.candidates)
+        b = self.buffer
+        if rule == "reliable":
+            merit = (b.replay_successes + 1.0) / (b.replays + 1.0)
+        else:
+            norms = np.linalg.norm(b.actions, axis=1)
+            merit = -np.add.reduceat(norms, b.starts) / b.lengths
+        return chosen_candidates(nearest, merit)
+
+    def record_replays(self, succeeded: np.ndarray) -> None:
+        """Count the outcome of each replay of the batch that just ended; then prune.
+
+        ``prune_unreliable`` p above 0: stored episodes replayed at least
+        ``PRUNE_AFTER_REPLAYS`` times with a share of successes below p leave the buffer.
+        """
+        replayed, self._replayed = self._replayed, None
+        if not self.open_loop or replayed is None:
+            return
+        if len(replayed) != len(succeeded):
+            raise NNPolicyError(
+                f"{len(succeeded)} outcomes for the {len(replayed)} episodes the batch retrieved"
+            )
+        b = self.buffer
+        b.record_replays(replayed, succeeded)
+        floor = self.config.prune_unreliable
+        if floor > 0.0:
+            failing = (b.replays >= PRUNE_AFTER_REPLAYS) & (b.replay_successes < floor * b.replays)
+            if failing.any():
+                b.keep_episodes(~failing)
+                self.rebuild_index()
 
     def begin(self, first_observations: np.ndarray) -> np.ndarray:
         """The retrieved action sequences, (b, horizon, act), padded with the centre action.
@@ -74,6 +126,7 @@ class NN1(NNPolicy):
         and the end (exclusive) of the stored episode it lies in.
         """
         episodes = self.retrieve(first_observations)
+        self._replayed = episodes
         starts, lengths = self.buffer.starts, self.buffer.lengths
         if not self.open_loop:
             return np.stack([starts[episodes], starts[episodes] + lengths[episodes]], axis=1)

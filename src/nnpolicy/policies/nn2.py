@@ -39,11 +39,25 @@ class NN2(NNPolicy):
     kind: ClassVar[str] = "nn2"
 
     def configure(self) -> None:
-        """Refuse NN-1's replan_drift."""
-        if self.config.replan_drift is not None:
+        """Refuse NN-1's options: replan_drift, choose and prune_unreliable."""
+        c = self.config
+        if c.replan_drift is not None:
             raise NNPolicyError(
                 "replan_drift applies to NN-1 only; NN-2 retrieves at every step already "
                 "(leave it unset, or use --policy nn1)"
+            )
+        wrong = [
+            name
+            for name, value, default in (
+                ("choose", c.choose, "nearest"),
+                ("prune_unreliable", c.prune_unreliable, 0.0),
+            )
+            if value != default
+        ]
+        if wrong:
+            raise NNPolicyError(
+                f"{', '.join(wrong)} apply to NN-1 only, which replays whole stored episodes "
+                "(leave them at their defaults, or use --policy nn1)"
             )
 
     def key_multipliers(self) -> np.ndarray | None:

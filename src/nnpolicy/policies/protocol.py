@@ -155,6 +155,10 @@ def run_episodes(
         steps = sum(len(e.actions) for e in batch) * policy.config.action_repeat
         if explore:
             policy.env_steps += steps
+            if retriever is not None:  # before the buffer changes: the numbers it retrieved
+                policy.record_replays(
+                    np.array([succeeded(e, c.threshold, c.success) for e in batch], dtype=bool)
+                )
             if c.success == "info":
                 policy.store([e for e in batch if e.reached_success])
             else:

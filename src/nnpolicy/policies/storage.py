@@ -26,8 +26,8 @@ if TYPE_CHECKING:
     from nnpolicy.policies.base import NNPolicy
 
 FORMAT = "nnpolicy-policy"
-FORMAT_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+FORMAT_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 META_FILE = "policy.json"
 LEGACY_ARRAYS_FILE = "buffer.npz"
 """Format 1 kept the arrays under this one name, replaced in place."""
@@ -37,6 +37,8 @@ ARRAY_DTYPES = {
     "rewards": np.float64,
     "lengths": np.int64,
 }
+REPLAY_DTYPES = {"replays": np.int64, "replay_successes": np.int64}
+"""Per-episode replay counts, saved from format 3 on (earlier files load with zeros)."""
 DATA_FILE = re.compile(r"(buffer|index)-[0-9a-f]{16}\.(npz|faiss)")
 """Names of the data files ``policy.json`` may point to (nothing else, no paths)."""
 
@@ -192,7 +194,7 @@ def read_meta(folder: Path) -> dict[str, Any]:
             f"reads versions {', '.join(map(str, READABLE_VERSIONS))}"
         )
     fields = dict(META_FIELDS)
-    if meta["format_version"] >= 2:
+    if meta["format_version"] >= 2:  # 3 adds arrays only
         fields["buffer_file"] = Field("str")
         fields["index_state"] = Field("dict")
     check_fields(meta, fields, str(meta_path))
@@ -240,11 +242,10 @@ def read_arrays(folder: Path, meta: dict[str, Any]) -> dict[str, np.ndarray]:
             arrays = {name: data[name] for name in data.files}
     except (ValueError, OSError, zipfile.BadZipFile, EOFError) as error:
         raise NNPolicyError(f"cannot read {path} as plain arrays ({error})") from None
-    if set(arrays) != set(ARRAY_DTYPES):
-        raise NNPolicyError(
-            f"{path} holds arrays {sorted(arrays)}, expected {sorted(ARRAY_DTYPES)}"
-        )
-    for name, dtype in ARRAY_DTYPES.items():
+    dtypes = {**ARRAY_DTYPES, **(REPLAY_DTYPES if meta["format_version"] >= 3 else {})}
+    if set(arrays) != set(dtypes):
+        raise NNPolicyError(f"{path} holds arrays {sorted(arrays)}, expected {sorted(dtypes)}")
+    for name, dtype in dtypes.items():
         if arrays[name].dtype != dtype:
             raise NNPolicyError(f"{path}: {name} has dtype {arrays[name].dtype}, expected {dtype}")
     obs, act = meta["observation_size"], meta["action_size"]
@@ -258,7 +259,24 @@ def read_arrays(folder: Path, meta: dict[str, Any]) -> dict[str, np.ndarray]:
     for name in ("observations", "actions", "rewards"):
         if not np.all(np.isfinite(arrays[name])):
             raise NNPolicyError(f"{path}: {name} holds NaN or infinite values")
+    if "replays" in arrays:
+        _check_replays(arrays, path)
     return arrays
+
+
+def _check_replays(arrays: dict[str, np.ndarray], path: Path) -> None:
+    """One count of replays and of successes per episode, 0 <= successes <= replays."""
+    episodes = arrays["lengths"].shape
+    replays, successes = arrays["replays"], arrays["replay_successes"]
+    for name in REPLAY_DTYPES:
+        if arrays[name].shape != episodes:
+            raise NNPolicyError(
+                f"{path}: {name} has shape {arrays[name].shape}, expected {episodes}"
+            )
+    if np.any(successes < 0) or np.any(successes > replays):
+        raise NNPolicyError(
+            f"{path}: replay_successes must lie between 0 and replays for every episode"
+        )
 
 
 def load_policy(folder: Path, env_id: str | None = None) -> NNPolicy:
