@@ -1,5 +1,6 @@
 """NN-1's memory of its replays: counting them, choosing the reliable or least-effort episode,
-pruning the episodes that keep failing, and keeping the counts through saving."""
+pruning the episodes that keep failing, keeping the counts through saving, and replacing a
+stored episode by a nearby success that took less effort."""
 
 import json
 import zipfile
@@ -200,6 +201,7 @@ def test_damaged_counts_are_refused_and_older_files_load_untried(tmp_path):
         (NN2, {"prune_unreliable": 0.5}, "prune_unreliable apply to NN-1 only"),
         (NN1, {"choose": "least-effort", "replan_drift": 1.0}, "use one or the other"),
         (NN1, {"prune_unreliable": 0.5, "replan_drift": 1.0}, "use one or the other"),
+        (NN2, {"replace_within": 0.1}, "replace_within apply to NN-1 only"),
     ],
 )
 def test_options_of_the_other_variant_are_refused(policy, settings, message):
@@ -214,3 +216,29 @@ def test_bad_values_are_refused_by_the_config():
         NNConfig(prune_unreliable=1.5)
     with pytest.raises(NNPolicyError, match="candidates"):
         NNConfig(candidates=0)
+
+
+def episode(x, action, length=3):
+    from nnpolicy.rollout.episodes import Episode
+
+    observations = np.zeros((length, 4))
+    observations[:, 0] = x
+    return Episode(observations, np.full((length, 2), action), np.ones(length), True)
+
+
+def test_a_nearby_success_with_less_effort_replaces_the_stored_one():
+    policy = hand_built(NN1(POINT, NNConfig(replace_within=0.5)), [(0.0, 0.8, 3), (2.0, 0.1, 3)])
+    # near episode 0 and lighter: replaces it; near episode 1 but heavier: both stay
+    policy.store([episode(0.3, 0.4), episode(2.2, 0.9)])
+    assert policy.buffer.observations[::3, 0].tolist() == [2.0, 0.3, 2.2]
+    assert policy.buffer.actions[::3, 0].tolist() == [0.1, 0.4, 0.9]
+    assert len(policy.index) == 3 and policy.retrieve(np.zeros((1, 4))).tolist() == [1]
+    # too far from any stored start to replace one
+    policy.store([episode(1.0, 0.0)])
+    assert policy.buffer.episodes == 4
+
+
+def test_the_paper_keeps_every_success():
+    policy = hand_built(NN1(POINT, NNConfig()), [(0.0, 0.8, 3)])
+    policy.store([episode(0.0, 0.1)])
+    assert policy.buffer.episodes == 2

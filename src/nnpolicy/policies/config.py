@@ -125,6 +125,10 @@ class NNConfig:
     prune_unreliable: float = 0.0
     """NN-1: after each exploring batch, a stored episode replayed at least 4 times whose
     share of successful replays is below this leaves the buffer (0: none leaves; the paper)."""
+    replace_within: float | None = None
+    """NN-1: unset (None) keeps every stored success (the paper). A number: a newly stored
+    episode whose initial observation lies within this Euclidean distance (in the key space)
+    of a stored episode's, and whose mean action norm is smaller, replaces that episode."""
     neighbours: int = 1
     """NN-2: how many nearest state histories decide each action (1: the paper)."""
     weighting: str = "inverse-distance"
@@ -222,6 +226,7 @@ CONFIG_FIELDS: dict[str, Field] = {
     "choose": Field("str", choices=CHOICE_RULES),
     "candidates": Field("int", minimum=1, maximum=10_000),
     "prune_unreliable": Field("float", minimum=0.0, maximum=1.0),
+    "replace_within": Field("float", minimum=0.0, optional=True),
     "neighbours": Field("int", minimum=1, maximum=10_000),
     "weighting": Field("str", choices=WEIGHTINGS),
     "history_decay": Field("float", above=0.0, maximum=1.0),

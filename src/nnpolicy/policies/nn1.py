@@ -11,6 +11,7 @@ from nnpolicy.index import make_index
 from nnpolicy.policies.base import NNPolicy
 from nnpolicy.policies.config import PRUNE_AFTER_REPLAYS
 from nnpolicy.policies.neighbours import chosen_candidates, drifted
+from nnpolicy.rollout.episodes import Episode
 
 
 class NN1(NNPolicy):
@@ -30,6 +31,7 @@ class NN1(NNPolicy):
     Open loop, NN-1 remembers how each stored episode fared when exploring episodes replayed
     it (``Buffer.replays``): ``choose`` reliable replays the most reliable of the
     ``candidates`` nearest, and ``prune_unreliable`` drops the stored episodes that keep failing.
+    ``replace_within`` lets a new success replace a nearby stored one that took more effort.
     """
 
     open_loop: bool = True
@@ -93,9 +95,34 @@ class NN1(NNPolicy):
         if rule == "reliable":
             merit = (b.replay_successes + 1.0) / (b.replays + 1.0)
         else:
-            norms = np.linalg.norm(b.actions, axis=1)
-            merit = -np.add.reduceat(norms, b.starts) / b.lengths
+            merit = -self.episode_efforts()
         return chosen_candidates(nearest, merit)
+
+    def store(self, episodes: list[Episode]) -> None:
+        """Store ``episodes``; with ``replace_within``, first drop the ones they replace.
+
+        A stored episode leaves when a new one's initial observation is within
+        ``replace_within`` of its own (the index's distance, so in the key space) and the new
+        one's mean action norm is smaller; the new ones are then stored as always.
+        """
+        radius = self.config.replace_within
+        if radius is not None and episodes and len(self.index) > 0:
+            starts = np.stack([episode.observations[0] for episode in episodes])
+            squared, nearest = self.search(starts)
+            stored_effort = self.episode_efforts()[nearest]
+            new_effort = np.array([episode.action_norm for episode in episodes])
+            replaced = (squared <= radius * radius) & (new_effort < stored_effort)
+            if replaced.any():
+                kept = np.ones(self.buffer.episodes, dtype=bool)
+                kept[nearest[replaced]] = False
+                self.buffer.keep_episodes(kept)
+                self.rebuild_index()
+        super().store(episodes)
+
+    def episode_efforts(self) -> np.ndarray:
+        """(episodes,): each stored episode's mean action norm (``Episode.action_norm``)."""
+        b = self.buffer
+        return np.add.reduceat(np.linalg.norm(b.actions, axis=1), b.starts) / b.lengths
 
     def record_replays(self, succeeded: np.ndarray) -> None:
         """Count the outcome of each replay of the batch that just ended; then prune.

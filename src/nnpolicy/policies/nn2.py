@@ -39,7 +39,7 @@ class NN2(NNPolicy):
     kind: ClassVar[str] = "nn2"
 
     def configure(self) -> None:
-        """Refuse NN-1's options: replan_drift, choose and prune_unreliable."""
+        """Refuse NN-1's options: replan_drift, choose, prune_unreliable, replace_within."""
         c = self.config
         if c.replan_drift is not None:
             raise NNPolicyError(
@@ -51,6 +51,7 @@ class NN2(NNPolicy):
             for name, value, default in (
                 ("choose", c.choose, "nearest"),
                 ("prune_unreliable", c.prune_unreliable, 0.0),
+                ("replace_within", c.replace_within, None),
             )
             if value != default
         ]
