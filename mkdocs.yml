@@ -26,6 +26,7 @@ nav:
   - The full report: results/paper/report.md
   - The ablation study: results/ablations/ablations.md
   - Exploration before learning: results/exploration.md
+  - Published returns of parametric agents: results/probe/published-returns.md
   - Speed: speed.md
   - API:
       - nnpolicy.policies: api/policies.md
