@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from nnpolicy.cli import main
 
 TINY = ["--env", "nnpolicy/PointMass-v0", "--train-episodes", "20", "--eval-episodes", "20"]
@@ -197,3 +199,31 @@ def test_resume_accepts_flags_that_agree_with_the_stored_run(tmp_path):
     again = ["train", *TINY, "--seed", "3", "--policy", "nn1", "--iterations", "2"]
     assert main([*again, "--out", str(run), "--resume"]) == 0
     assert len(read_rows(run)) == 2
+
+
+@pytest.mark.parametrize(
+    ("command", "hint"),
+    [
+        ("train", "the same command with --resume continues"),
+        ("reproduce", "the same command again continues the sweep"),
+        ("envs", None),
+    ],
+)
+def test_a_stopped_command_says_how_to_go_on(command, hint, monkeypatch, capsys):
+    import nnpolicy.cli as cli
+
+    def stopped(args):
+        raise KeyboardInterrupt
+
+    hints = cli.RESUME_HINTS
+    if getattr(cli, f"cmd_{command}") in hints:  # the stand-in stops as the command would
+        monkeypatch.setitem(hints, stopped, hints[getattr(cli, f"cmd_{command}")])
+    monkeypatch.setattr(cli, f"cmd_{command}", stopped)
+    argv = {"train": ["train", *TINY, "--out", "x"], "reproduce": ["reproduce", "--out", "x"]}
+    assert main(argv.get(command, [command])) == 130
+    err = " ".join(capsys.readouterr().err.split())
+    assert "interrupted" in err
+    if hint is None:
+        assert "continues" not in err
+    else:
+        assert hint in err

@@ -839,11 +839,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         _error(f"{error.strerror or error}{where}")
         return 2
     except KeyboardInterrupt:
-        errors.print(
-            "[yellow]interrupted: finished iterations are saved; --resume continues[/yellow]"
-        )
+        errors.print(f"[yellow]interrupted{RESUME_HINTS.get(args.func, '')}[/yellow]")
         return 130
     return 0
+
+
+RESUME_HINTS: dict[Any, str] = {
+    cmd_train: ": finished iterations are saved; the same command with --resume continues",
+    cmd_reproduce: ": finished iterations are saved; the same command again continues the sweep",
+    cmd_ablate: ": finished iterations are saved; the same command again continues the study",
+    cmd_probe: ": finished iterations are saved; the same command again continues the probe",
+}
+"""What a stopped command's message adds: how to go on from what it saved."""
 
 
 def _error(message: str) -> None:
