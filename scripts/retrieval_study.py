@@ -14,10 +14,10 @@ sticky-action figures are 100 episodes of the final policy at each level (as Tab
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from nnpolicy.analysis.stats import final_value, mean_ci
+from nnpolicy.files import write_json_atomic
 from nnpolicy.policies import NN1, NNConfig
 
 ENV = "nnpolicy/SparseReacher-v0"
@@ -88,7 +88,7 @@ def main() -> None:
         "rules": RULES,
         "results": results,
     }
-    (args.out / "retrieval.json").write_text(json.dumps(record, indent=1) + "\n")
+    write_json_atomic(args.out / "retrieval.json", record)
     print(table(results))
 
 

@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -839,18 +839,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         _error(f"{error.strerror or error}{where}")
         return 2
     except KeyboardInterrupt:
-        errors.print(f"[yellow]interrupted{RESUME_HINTS.get(args.func, '')}[/yellow]")
+        going_on = RESUME_HINTS.get(args.func)
+        saved = f": finished iterations are saved; {going_on}" if going_on else ""
+        errors.print(f"[yellow]interrupted{saved}[/yellow]")
         return 130
     return 0
 
 
-RESUME_HINTS: dict[Any, str] = {
-    cmd_train: ": finished iterations are saved; the same command with --resume continues",
-    cmd_reproduce: ": finished iterations are saved; the same command again continues the sweep",
-    cmd_ablate: ": finished iterations are saved; the same command again continues the study",
-    cmd_probe: ": finished iterations are saved; the same command again continues the probe",
+RESUME_HINTS: dict[Callable[[argparse.Namespace], None], str] = {
+    cmd_train: "the same command with --resume continues",
+    cmd_reproduce: "the same command again continues the sweep",
+    cmd_ablate: "the same command again continues the study",
+    cmd_probe: "the same command again continues the probe",
 }
-"""What a stopped command's message adds: how to go on from what it saved."""
+"""How to go on from what a stopped command saved (the commands that save as they go)."""
 
 
 def _error(message: str) -> None:

@@ -95,10 +95,8 @@ class Buffer:
 
     def record_replays(self, episodes: np.ndarray, succeeded: np.ndarray) -> None:
         """Count one replay of each of ``episodes`` (numbers, repeats allowed) and its outcome."""
-        counts = np.bincount(episodes, minlength=self.episodes)
-        wins = np.bincount(episodes, weights=succeeded.astype(np.float64), minlength=self.episodes)
-        self._replays.array[:] += counts
-        self._replay_successes.array[:] += wins.astype(np.int64)
+        self._replays.array[:] += np.bincount(episodes, minlength=self.episodes)
+        self._replay_successes.array[:] += np.bincount(episodes[succeeded], minlength=self.episodes)
 
     @property
     def starts(self) -> np.ndarray:

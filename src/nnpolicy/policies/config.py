@@ -178,6 +178,11 @@ class NNConfig:
             ]
         return []
 
+    def changed(self, *names: str) -> list[str]:
+        """Those of the fields ``names`` set away from their defaults (options to refuse)."""
+        defaults = {f.name: f.default for f in dataclasses.fields(self)}
+        return [name for name in names if getattr(self, name) != defaults[name]]
+
     def to_dict(self) -> dict[str, Any]:
         """Plain data, for JSON."""
         return dataclasses.asdict(self)

@@ -40,23 +40,9 @@ class NN1(NNPolicy):
     def configure(self) -> None:
         """Refuse NN-2's options; with ``replan_drift``, closed loop and an index of all steps."""
         c = self.config
-        wrong = [
-            name
-            for name, value, default in (
-                ("neighbours", c.neighbours, 1),
-                ("history_decay", c.history_decay, 1.0),
-            )
-            if value != default
-        ]
+        wrong = c.changed("neighbours", "history_decay")
         if c.replan_drift is not None:
-            wrong_loop = [
-                name
-                for name, value, default in (
-                    ("choose", c.choose, "nearest"),
-                    ("prune_unreliable", c.prune_unreliable, 0.0),
-                )
-                if value != default
-            ]
+            wrong_loop = c.changed("choose", "prune_unreliable")
             if wrong_loop:
                 raise NNPolicyError(
                     f"{', '.join(wrong_loop)} judge whole replays, and replan_drift follows "

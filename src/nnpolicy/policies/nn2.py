@@ -46,15 +46,7 @@ class NN2(NNPolicy):
                 "replan_drift applies to NN-1 only; NN-2 retrieves at every step already "
                 "(leave it unset, or use --policy nn1)"
             )
-        wrong = [
-            name
-            for name, value, default in (
-                ("choose", c.choose, "nearest"),
-                ("prune_unreliable", c.prune_unreliable, 0.0),
-                ("replace_within", c.replace_within, None),
-            )
-            if value != default
-        ]
+        wrong = c.changed("choose", "prune_unreliable", "replace_within")
         if wrong:
             raise NNPolicyError(
                 f"{', '.join(wrong)} apply to NN-1 only, which replays whole stored episodes "
