@@ -14,6 +14,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from nnpolicy import threads
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.parametric import read_result, train_ppo
 from nnpolicy.experiments.run_folder import (
@@ -37,10 +38,8 @@ SEARCH_FILE = "search.json"
 
 def limit_threads() -> None:
     """One thread per run: runs already fill the cores side by side."""
-    os.environ["NNPOLICY_THREADS"] = "1"
-    import faiss
-
-    faiss.omp_set_num_threads(1)
+    os.environ[threads.FIXED] = "1"
+    threads.apply(1)
 
 
 def is_done(request: RunRequest, folder: Path, *, checkpoint: bool = True) -> bool:

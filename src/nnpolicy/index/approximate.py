@@ -13,6 +13,7 @@ from typing import Any
 import faiss
 import numpy as np
 
+from nnpolicy import threads
 from nnpolicy.index.base import as_keys, check_k
 from nnpolicy.index.exact import FaissIndex, FlatIndex
 
@@ -57,6 +58,10 @@ class IVFIndex(FaissIndex):
         index.add(keys)
         return index
 
+    def scanned_fraction(self) -> float:
+        """The share of the keys in the probed cells, when the cells are about equal."""
+        return min(1.0, int(self._index.nprobe) / self.nlist)
+
     def add(self, keys: np.ndarray) -> None:
         """Append ``keys`` (the cells stay as trained)."""
         keys = as_keys(keys, self.dim)
@@ -88,6 +93,7 @@ class IVFIndex(FaissIndex):
         """
         k = check_k(k, len(self))
         keys = as_keys(queries, self.dim)
+        self.use_threads_for(len(keys))
         distances, ids = self._index.search(keys, k)
         missing = np.flatnonzero((ids < 0).any(axis=1))
         if len(missing):
@@ -206,6 +212,7 @@ class AutoIndex:
                 self._build(self._ivf.all_keys())
 
     def _build(self, keys: np.ndarray) -> None:
+        threads.apply(threads.share())  # k-means and the recall check are large work
         self._ivf = IVFIndex.from_keys(keys, self.nprobe)
         self._exact = None
         self._trained_at = len(keys)

@@ -7,6 +7,7 @@ from typing import Any
 import faiss
 import numpy as np
 
+from nnpolicy import threads
 from nnpolicy.index.base import as_keys, check_k
 
 
@@ -23,16 +24,27 @@ class FaissIndex:
         """Append ``keys``."""
         self._index.add(as_keys(keys, self.dim))
 
+    def scanned_fraction(self) -> float:
+        """The share of the stored keys one query compares itself with."""
+        return 1.0
+
+    def use_threads_for(self, queries: int) -> None:
+        """Give faiss as many threads as a search of ``queries`` queries pays for now."""
+        stored = len(self) * self.scanned_fraction()
+        threads.apply(threads.search_threads(queries, int(stored), self.dim))
+
     def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest stored key of each query (approximate for an approximate index)."""
         if len(self) == 0:
             raise ValueError("search in an empty index")
+        self.use_threads_for(len(queries))
         distances, rows = self._index.search(as_keys(queries, self.dim), 1)
         return distances[:, 0], rows[:, 0].astype(np.int64)
 
     def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest stored keys of each query, nearest first ((b, k) each)."""
         k = check_k(k, len(self))
+        self.use_threads_for(len(queries))
         distances, rows = self._index.search(as_keys(queries, self.dim), k)
         return distances, rows.astype(np.int64)
 

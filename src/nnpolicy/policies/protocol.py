@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import gymnasium as gym
 import numpy as np
 
+from nnpolicy import threads
 from nnpolicy.policies.archive import Returning, return_draw
 from nnpolicy.policies.noise import episode_noise
 from nnpolicy.rollout.episodes import (
@@ -184,32 +185,33 @@ def learn(
     ``on_episodes`` the size of every finished batch of episodes.
     """
     check_value(iterations, COUNT, "iterations")
-    c = policy.config
-    for _ in range(int(iterations)):
-        started = time.perf_counter()
-        iteration = policy.iterations_done
-        train = run_episodes(
-            policy, c.train_episodes, TRAIN, iteration, explore=True, on_episodes=on_episodes
-        )
-        evaluation = run_episodes(
-            policy, c.eval_episodes, EVALUATE, iteration, explore=False, on_episodes=on_episodes
-        )
-        result = summary(evaluation, c.threshold, c.success)
-        policy.iterations_done += 1
-        metrics = {
-            "iteration": policy.iterations_done,
-            "eval_success_rate": result.success_rate,
-            "eval_return_mean": result.return_mean,
-            "buffer_size": policy.buffer_units(),
-            "action_norm_mean": result.action_norm_mean,
-            "env_steps": policy.env_steps,
-            "wall_time_s": time.perf_counter() - started,
-            "train_success_rate": success_rate(train, c.threshold, c.success),
-            "buffer_episodes": policy.buffer.episodes,
-            "eval_env_steps": policy.eval_env_steps,
-        }
-        if callback is not None:
-            callback(metrics)
+    with threads.running():  # counted among the runs that share the cores
+        c = policy.config
+        for _ in range(int(iterations)):
+            started = time.perf_counter()
+            iteration = policy.iterations_done
+            train = run_episodes(
+                policy, c.train_episodes, TRAIN, iteration, explore=True, on_episodes=on_episodes
+            )
+            evaluation = run_episodes(
+                policy, c.eval_episodes, EVALUATE, iteration, explore=False, on_episodes=on_episodes
+            )
+            result = summary(evaluation, c.threshold, c.success)
+            policy.iterations_done += 1
+            metrics = {
+                "iteration": policy.iterations_done,
+                "eval_success_rate": result.success_rate,
+                "eval_return_mean": result.return_mean,
+                "buffer_size": policy.buffer_units(),
+                "action_norm_mean": result.action_norm_mean,
+                "env_steps": policy.env_steps,
+                "wall_time_s": time.perf_counter() - started,
+                "train_success_rate": success_rate(train, c.threshold, c.success),
+                "buffer_episodes": policy.buffer.episodes,
+                "eval_env_steps": policy.eval_env_steps,
+            }
+            if callback is not None:
+                callback(metrics)
     return policy
 
 
@@ -230,7 +232,8 @@ def evaluation_episodes(
     check_value(sticky, PROBABILITY, "sticky")
     envs = [policy.make_env(sticky=sticky) for _ in range(min(int(episodes), EVALUATION_WIDTH))]
     steps_before = policy.eval_env_steps
-    ran = run_episodes(policy, int(episodes), EVALUATE_SAVED, 0, explore=False, envs=envs)
+    with threads.running():
+        ran = run_episodes(policy, int(episodes), EVALUATE_SAVED, 0, explore=False, envs=envs)
     policy.eval_env_steps = steps_before  # steps of the protocol's evaluations only
     return ran
 

@@ -9,7 +9,6 @@ in C by ``Batch.rollout``; NN-2 steps closed loop with one call per environment 
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from typing import Any, cast
 
@@ -19,6 +18,7 @@ import numpy as np
 from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker, TimeLimit
 from mujoco.batch import Batch
 
+from nnpolicy import threads
 from nnpolicy.envs.mujoco_tasks import SparseHalfCheetahEnv, SparseReacherEnv
 
 SUPPORTED = (SparseReacherEnv, SparseHalfCheetahEnv)
@@ -42,10 +42,10 @@ class MujocoBatch:
         self.envs = list(envs)
         self.task: Any = cast(Any, self.envs[0].unwrapped)
         self.frame_skip = int(self.task.frame_skip)
-        if nthread is None:  # NNPOLICY_THREADS caps it when several runs share the cores
-            nthread = int(os.environ.get("NNPOLICY_THREADS", os.cpu_count() or 1))
-        threads = max(1, min(len(self.envs), nthread))
-        self.batch = Batch(self.task.model, nsim=len(self.envs), nthread=threads, persistent=True)
+        if nthread is None:
+            nthread = threads.share()
+        count = max(1, min(len(self.envs), nthread))
+        self.batch = Batch(self.task.model, nsim=len(self.envs), nthread=count, persistent=True)
         self._state = {name: self.batch.bind(name) for name in (*STATE_FIELDS, "time", "ctrl")}
         self._first = np.zeros((0, 0))
 
