@@ -702,10 +702,15 @@ def cmd_probe(args: argparse.Namespace) -> None:
     from nnpolicy.probe.run import probe
 
     out = _folder(args.out, "--out")
+    if args.suite is not None:
+        cmd_probe_suite(args, out)
+        return
     if args.rebuild:
         path = write_card(out)
     elif not args.env:
-        raise NNPolicyError("nnpolicy probe needs --env ID (or --rebuild to redraw a card)")
+        raise NNPolicyError(
+            "nnpolicy probe needs --env ID, or --suite NAME (or --rebuild to redraw a card)"
+        )
     else:
         with Progress(
             TextColumn("[bold]{task.description}"),
@@ -736,6 +741,64 @@ def cmd_probe(args: argparse.Namespace) -> None:
     console.print(f"{escape(verdict_line(card))}\ncard: {path}", highlight=False)
 
 
+def cmd_probe_suite(args: argparse.Namespace, out: Path) -> None:
+    """Probe every task of a suite into ``out``; write its table beside published returns."""
+    from nnpolicy.probe import write_card
+    from nnpolicy.probe.suite import probe_suite, suite_tasks, write_suite
+
+    tasks = suite_tasks(args.suite)
+    given = [
+        flag
+        for flag, value in (
+            ("--env", args.env),
+            ("--threshold", args.threshold),
+            ("--success", args.success if args.success != "return" else None),
+            ("--env-kwargs", args.env_kwargs),
+        )
+        if value is not None
+    ]
+    if given:
+        raise NNPolicyError(
+            f"--suite sets each task and its success itself; leave out {', '.join(given)}"
+        )
+    if args.rebuild:
+        for task in tasks:
+            write_card(out / task.folder)
+        path = write_suite(tasks, out)
+    else:
+        with Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("parts"),
+            TimeRemainingColumn(),
+            console=console,
+        ) as progress:
+            bar = progress.add_task(f"suite {args.suite}", total=None)
+
+            def starting(task: Any) -> None:
+                progress.update(bar, description=f"{task.env_id}", completed=0, total=None)
+
+            path = probe_suite(
+                tasks,
+                out,
+                on_task=starting,
+                budget=args.budget,
+                seeds=args.seeds,
+                iterations=args.iterations,
+                eval_episodes=args.eval_episodes,
+                sticky_episodes=args.sticky_episodes,
+                ppo=not args.no_ppo,
+                workers=args.workers,
+                on_plan=lambda jobs: progress.update(bar, total=len(jobs)),
+                on_done=lambda job: progress.advance(bar),
+            )
+    data = json.loads((out / "suite.json").read_text())
+    for row in data["tasks"]:
+        console.print(f"{escape(row['env_id'])}: {escape(row['verdict'])}", highlight=False)
+    console.print(f"table: {path}", highlight=False)
+
+
 def _add_probe_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     probe = sub.add_parser(
         "probe",
@@ -748,7 +811,18 @@ def _add_probe_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         formatter_class=_Help,
     )
     probe.add_argument(
-        "--env", metavar="ID", help="Gymnasium id of the task (required unless --rebuild)"
+        "--env",
+        metavar="ID",
+        help="Gymnasium id of the task (required unless --suite or --rebuild)",
+    )
+    probe.add_argument(
+        "--suite",
+        default=None,
+        metavar="NAME",
+        help="probe every task of this suite, each into a folder of its own under --out, with "
+        "its own success threshold, and write suite.md beside published returns "
+        "(dmc-sparse: five DeepMind Control sparse tasks, needs nnpolicy[dmc]; gymnasium: "
+        "four Gymnasium tasks; benchmarks: both)",
     )
     probe.add_argument(
         "--out", required=True, metavar="DIR", help="probe folder: runs/ and card.* (required)"
@@ -807,7 +881,10 @@ def _add_probe_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         help="a JSON object of keyword arguments for gymnasium.make",
     )
     probe.add_argument(
-        "--rebuild", action="store_true", help="only write the card of --out again, from its files"
+        "--rebuild",
+        action="store_true",
+        help="only write the card of --out again (with --suite: every card and the table), "
+        "from its files",
     )
     probe.set_defaults(func=cmd_probe)
 

@@ -1,0 +1,230 @@
+"""A benchmark suite probed in one command: a card per task, and one table beside published returns.
+
+``probe_suite`` probes every task of a suite (``SUITES``) into a folder of its own under the
+suite's folder, with one budget and seed count for all, then writes ``suite.md`` and
+``suite.json``: per task, the verdict, the random success chance, the final success and return
+of NN-1, NN-2 and PPO, and two published returns of parametric agents at their own budgets (the
+best agent listed, and PPO), copied from ``docs/results/probe/published-returns.md``, where each
+has its source. The table is rebuilt from the cards' files alone (``write_suite``).
+
+Success per task:
+- the DeepMind Control Suite's sparse tasks pay 1 for each step inside the goal, so an episode
+  succeeds when its return is >= 1: it reached the goal at least once;
+- Gymnasium's tasks succeed at the ``reward_threshold`` of their Gymnasium registration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.files import write_json_atomic, write_text_atomic
+
+SUITE_FORMAT = "nnpolicy-probe-suite"
+PUBLISHED_PAGE = "docs/results/probe/published-returns.md"
+
+
+@dataclass(frozen=True)
+class Published:
+    """One published return: the agent, the return, its budget and its source on the page."""
+
+    agent: str
+    value: float
+    budget: str
+    source: str
+
+
+@dataclass(frozen=True)
+class SuiteTask:
+    """A task of a suite, the return that counts as success on it, and what was published."""
+
+    env_id: str
+    threshold: float
+    best: Published
+    ppo: Published
+
+    @property
+    def folder(self) -> str:
+        """The probe folder's name under the suite's folder."""
+        return self.env_id.replace("/", "-")
+
+
+DMC_SPARSE = (
+    SuiteTask(
+        "dm_control/cartpole-swingup_sparse-v0",
+        1.0,
+        Published("D4PG", 788.5, "500k", "S1"),
+        Published("PPO (CleanRL)", 51.34, "1M", "S5"),
+    ),
+    SuiteTask(
+        "dm_control/pendulum-swingup-v0",
+        1.0,
+        Published("MPO", 828.0, "500k", "S1"),
+        Published("PPO (CleanRL)", 242.81, "1M", "S5"),
+    ),
+    SuiteTask(
+        "dm_control/acrobot-swingup_sparse-v0",
+        1.0,
+        Published("RPO (CleanRL)", 3.31, "8M", "S6"),
+        Published("PPO (CleanRL)", 1.60, "1M", "S5"),
+    ),
+    SuiteTask(
+        "dm_control/reacher-hard-v0",
+        1.0,
+        Published("DDPG", 973.6, "500k", "S1"),
+        Published("PPO (CleanRL)", 443.80, "1M", "S5"),
+    ),
+    SuiteTask(
+        "dm_control/ball_in_cup-catch-v0",
+        1.0,
+        Published("DMPO", 970.4, "500k", "S1"),
+        Published("PPO (CleanRL)", 900.78, "1M", "S5"),
+    ),
+)
+GYMNASIUM = (
+    SuiteTask(
+        "InvertedPendulum-v5",
+        950.0,
+        Published("TD3 (CleanRL, v4)", 968.99, "1M", "S4"),
+        Published("PPO (CleanRL, v4)", 963.09, "1M", "S4"),
+    ),
+    SuiteTask(
+        "MountainCarContinuous-v0",
+        90.0,
+        Published("ARS (zoo, 1 agent)", 96.672, "500k", "S3"),
+        Published("PPO (zoo, 1 agent)", 88.343, "20k", "S3"),
+    ),
+    SuiteTask(
+        "LunarLanderContinuous-v3",
+        200.0,
+        Published("TQC (zoo, 1 agent, v2)", 277.956, "500k", "S3"),
+        Published("PPO (zoo, 1 agent, v2)", 270.863, "1M", "S3"),
+    ),
+    SuiteTask(
+        "Swimmer-v5",
+        360.0,
+        Published("TRPO (zoo, 1 agent, v3)", 365.663, "1M", "S3"),
+        Published("PPO (zoo, 1 agent, v3)", 281.561, "1M", "S3"),
+    ),
+)
+SUITES: dict[str, tuple[SuiteTask, ...]] = {
+    "dmc-sparse": DMC_SPARSE,
+    "gymnasium": GYMNASIUM,
+    "benchmarks": DMC_SPARSE + GYMNASIUM,
+}
+"""The suites ``nnpolicy probe --suite`` takes, by name."""
+
+
+def suite_tasks(name: str) -> tuple[SuiteTask, ...]:
+    """The tasks of the suite ``name``, or a one-line error naming the suites there are."""
+    if name not in SUITES:
+        raise NNPolicyError(f"unknown suite {name!r}; choose from {', '.join(SUITES)}")
+    return SUITES[name]
+
+
+def probe_suite(
+    tasks: tuple[SuiteTask, ...],
+    out: Path,
+    *,
+    on_task: Callable[[SuiteTask], None] | None = None,
+    **settings: Any,
+) -> Path:
+    """Probe every task into ``out/<task folder>``, then write the suite's table; its path.
+
+    ``settings`` are ``nnpolicy.probe.probe``'s (budget, seeds, iterations, eval_episodes,
+    sticky_episodes, ppo, workers, on_plan, on_done), the same for every task. A task already
+    probed with these settings is kept, a part-done one resumed, as ``probe`` does.
+    """
+    from nnpolicy.probe.run import probe
+
+    if not tasks:
+        raise NNPolicyError("a suite needs at least one task")
+    for task in tasks:
+        if on_task is not None:
+            on_task(task)
+        probe(task.env_id, out / task.folder, threshold=task.threshold, **settings)
+    return write_suite(tasks, out)
+
+
+def suite_data(tasks: tuple[SuiteTask, ...], out: Path) -> dict[str, Any]:
+    """The suite's table as plain data, from the task folders' files alone."""
+    from nnpolicy.probe.card import card_data
+
+    rows = []
+    for task in tasks:
+        folder = out / task.folder
+        if not (folder / "probe.json").is_file():
+            raise NNPolicyError(
+                f"{folder} holds no probe; run the suite first (nnpolicy probe --suite ...)"
+            )
+        card = card_data(folder)
+        rows.append(
+            {
+                "env_id": task.env_id,
+                "threshold": task.threshold,
+                "verdict": card["verdict"],
+                "settings": card["settings"],
+                "random_chance": card["random"]["chance"],
+                "nn1": _finals(card["nn1"]),
+                "nn2": _finals(card["nn2"]),
+                "ppo": None if card["ppo"] is None else _finals(card["ppo"]),
+                "published_best": asdict(task.best),
+                "published_ppo": asdict(task.ppo),
+            }
+        )
+    return {"format": SUITE_FORMAT, "tasks": rows}
+
+
+def _finals(part: dict[str, Any]) -> dict[str, Any]:
+    return {"success": part["final_success"], "return": part["final_return"]}
+
+
+def write_suite(tasks: tuple[SuiteTask, ...], out: Path) -> Path:
+    """Write ``suite.json`` and ``suite.md`` in ``out`` from the task folders; the .md path."""
+    data = suite_data(tasks, out)
+    write_json_atomic(out / "suite.json", data)
+    path = out / "suite.md"
+    write_text_atomic(path, suite_markdown(data))
+    return path
+
+
+def _ci(value: dict[str, float] | None, digits: int) -> str:
+    if value is None:
+        return "-"
+    return f"{value['mean']:.{digits}f} [{value['low']:.{digits}f}, {value['high']:.{digits}f}]"
+
+
+def _policy_cell(part: dict[str, Any] | None) -> str:
+    if part is None:
+        return "-"
+    return f"{_ci(part['success'], 2)}; return {_ci(part['return'], 1)}"
+
+
+def suite_markdown(data: dict[str, Any]) -> str:
+    """The suite's table in markdown."""
+    lines = [
+        "# Difficulty cards of a task suite",
+        "",
+        "Final success (mean over seeds, 95% interval) and final return of each policy at the "
+        "probe's budget; each task's own card is in its folder. The published returns are of "
+        f"parametric agents at their own budgets, from `{PUBLISHED_PAGE}` (its source ids).",
+        "",
+        "| task | success when | budget x seeds | verdict | random chance | NN-1 | NN-2 | PPO "
+        "| published: best | published: PPO |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in data["tasks"]:
+        s = row["settings"]
+        best, ppo = row["published_best"], row["published_ppo"]
+        lines.append(
+            f"| {row['env_id']} | return >= {row['threshold']:g} "
+            f"| {s['budget']:,} x {s['seeds']} | {row['verdict']} "
+            f"| {row['random_chance']:.3f} | {_policy_cell(row['nn1'])} "
+            f"| {_policy_cell(row['nn2'])} | {_policy_cell(row['ppo'])} "
+            f"| {best['agent']}: {best['value']:g} at {best['budget']} ({best['source']}) "
+            f"| {ppo['agent']}: {ppo['value']:g} at {ppo['budget']} ({ppo['source']}) |"
+        )
+    return "\n".join(lines) + "\n"
