@@ -30,32 +30,17 @@ from typing import Any
 import faiss
 import numpy as np
 
-import nnpolicy  # noqa: F401  registers the tasks
+from buffers import acting_histories, cheetah_nn2, fill
 from nnpolicy import threads
-from nnpolicy.index import FlatIndex
-from nnpolicy.policies import NN2, NNConfig, state_histories
-from nnpolicy.rollout.episodes import EVALUATE
 
-CHEETAH = "nnpolicy/SparseHalfCheetah-v0"
 BATCH = 100
 
 
 def buffer_and_queries(tuples: int) -> tuple[np.ndarray, np.ndarray]:
     """The keys of an NN-2 buffer of random episodes, and the histories NN-2 meets acting."""
-    policy = NN2(CHEETAH, NNConfig(batch_episodes=100, seed=0, max_episode_steps=200))
-    filler = 0
-    while policy.buffer.steps < tuples:
-        need = max(1, (tuples - policy.buffer.steps) // 200)
-        saved, policy.index = policy.index, FlatIndex(policy.key_size)  # empty: random actions
-        try:
-            batch = policy.run_episodes(min(need, 1000), EVALUATE, 100 + filler, explore=False)
-        finally:
-            policy.index = saved
-        policy.store(batch)
-        filler += 1
-    acting = policy.run_episodes(5, EVALUATE, 998, explore=False)
-    queries = np.concatenate([state_histories(e.observations, 4) for e in acting])
-    return policy.keys(0).astype(np.float32), queries.astype(np.float32)
+    policy = cheetah_nn2()
+    fill(policy, tuples)
+    return policy.keys(0).astype(np.float32), acting_histories(policy)
 
 
 def timed(search: Callable[[np.ndarray], np.ndarray], queries: np.ndarray) -> tuple[float, Any]:

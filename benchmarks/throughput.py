@@ -23,8 +23,6 @@ Stored tuples are real: state histories of random-action Half-Cheetah episodes.
 from __future__ import annotations
 
 import argparse
-import ctypes
-import gc
 import json
 import os
 import time
@@ -34,20 +32,10 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-import nnpolicy  # noqa: F401  registers the tasks
+from buffers import CHEETAH, cheetah_nn2, fill, random_episodes, resident_bytes
 from nnpolicy.index import FlatIndex, recall_against_exact
-from nnpolicy.policies import NN1, NN2, NNConfig, state_histories
+from nnpolicy.policies import NN1, NNConfig, state_histories
 from nnpolicy.rollout.episodes import EVALUATE, TRAIN
-
-CHEETAH = "nnpolicy/SparseHalfCheetah-v0"
-
-
-def resident_bytes() -> int:
-    """Resident memory after handing freed heap pages back to the system."""
-    gc.collect()
-    ctypes.CDLL("libc.so.6").malloc_trim(0)
-    with open("/proc/self/statm") as handle:
-        return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
 def rollout_limit(rollouts: int, steps: int) -> float:
@@ -84,15 +72,6 @@ def collect_rate(policy, episodes: int, iteration: int) -> float:
     return sum(len(e.actions) for e in batch) / (time.perf_counter() - start)
 
 
-def random_episodes(policy, count: int, iteration: int):
-    """Random-action episodes (the buffer of ``policy`` must be empty or they use it)."""
-    saved, policy.index = policy.index, FlatIndex(policy.key_size)  # empty: uniform actions
-    try:
-        return policy.run_episodes(count, EVALUATE, iteration, explore=False)
-    finally:
-        policy.index = saved
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
@@ -109,15 +88,12 @@ def main() -> None:
     out["nn1_collect_steps_s"] = collect_rate(nn1, 100, 1)
     out["nn1_over_rollout_limit"] = out["nn1_collect_steps_s"] / out["rollout_limit_steps_s"]
 
-    nn2 = NN2(CHEETAH, NNConfig(batch_episodes=100, seed=0, max_episode_steps=200))
+    nn2 = cheetah_nn2()
     before = resident_bytes()
     sizes = (10_000, 100_000) if args.quick else (10_000, 100_000, 1_000_000)
-    filler = 0
+    filler = 100
     for size in sizes:
-        while nn2.buffer.steps < size:
-            need = (size - nn2.buffer.steps) // 200
-            nn2.store(random_episodes(nn2, min(need, 1000), 100 + filler))
-            filler += 1
+        filler = fill(nn2, size, filler)
         label = f"{size:.0e}".replace("+0", "")
         out[f"nn2_collect_steps_s_{label}"] = collect_rate(nn2, 100, 2)
     if not args.quick:

@@ -1,0 +1,64 @@
+"""What the benchmark scripts share: NN-2 buffers of real Half-Cheetah histories, and memory.
+
+Imported by the scripts beside it (``python benchmarks/<script>.py`` puts this folder on the
+path); not part of the library.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import gc
+import os
+
+import numpy as np
+
+import nnpolicy  # noqa: F401  registers the tasks
+from nnpolicy.index import FlatIndex
+from nnpolicy.policies import NN2, NNConfig, NNPolicy, state_histories
+from nnpolicy.rollout.episodes import EVALUATE, Episode
+
+CHEETAH = "nnpolicy/SparseHalfCheetah-v0"
+EPISODE_STEPS = 200
+"""Episode length of the filler episodes: short, so that a buffer fills in many starts."""
+
+
+def resident_bytes() -> int:
+    """Resident memory after handing freed heap pages back to the system."""
+    gc.collect()
+    ctypes.CDLL("libc.so.6").malloc_trim(0)
+    with open("/proc/self/statm") as handle:
+        return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def random_episodes(policy: NNPolicy, count: int, iteration: int) -> list[Episode]:
+    """Uniform random episodes, whatever ``policy`` holds (an empty index acts at random)."""
+    saved, policy.index = policy.index, FlatIndex(policy.key_size)
+    try:
+        return policy.run_episodes(count, EVALUATE, iteration, explore=False)
+    finally:
+        policy.index = saved
+
+
+def cheetah_nn2() -> NN2:
+    """NN-2 on Sparse Half-Cheetah with short episodes, in batches of 100, seed 0."""
+    return NN2(CHEETAH, NNConfig(batch_episodes=100, seed=0, max_episode_steps=EPISODE_STEPS))
+
+
+def fill(policy: NNPolicy, tuples: int, first_iteration: int = 100) -> int:
+    """Store random episodes (regardless of success) until ``policy`` holds ``tuples`` steps.
+
+    Returns the next unused iteration number, so that later fills draw other episodes.
+    """
+    iteration = first_iteration
+    while policy.buffer.steps < tuples:
+        need = max(1, (tuples - policy.buffer.steps) // EPISODE_STEPS)
+        policy.store(random_episodes(policy, min(need, 1000), iteration))
+        iteration += 1
+    return iteration
+
+
+def acting_histories(policy: NN2, episodes: int = 5) -> np.ndarray:
+    """The state histories NN-2 meets while acting on its buffer (noise off), as float32."""
+    acting = policy.run_episodes(episodes, EVALUATE, 998, explore=False)
+    histories = [state_histories(e.observations, policy.config.history) for e in acting]
+    return np.concatenate(histories).astype(np.float32)
