@@ -112,6 +112,7 @@ def test_predict_replans_as_evaluation_does():
     np.testing.assert_array_equal(np.array(actions), episode.actions)
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # the recall check once overflowed here
 @pytest.mark.parametrize("index", ["exact", "ivf"])
 def test_a_saved_replanning_policy_continues_as_an_uninterrupted_one(tmp_path, index):
     config = NNConfig(

@@ -167,8 +167,11 @@ def recall_against_exact(index: Any, queries: np.ndarray, keys: np.ndarray) -> f
     queries, keys = as_keys(queries, keys.shape[1]), as_keys(keys, keys.shape[1])
     true_distances, true_rows = faiss.knn(queries, keys, 1)
     distances, rows = index.search(queries)
-    # Distances are float32 sums computed in different orders: allow for their rounding.
-    tie = distances <= true_distances[:, 0] * (1 + 1e-3) + 1e-9
+    # Distances are float32 sums computed in different orders: allow for their rounding (in
+    # float64, where faiss's largest float32 for an empty result cannot overflow).
+    tie = (
+        distances.astype(np.float64) <= true_distances[:, 0].astype(np.float64) * (1 + 1e-3) + 1e-9
+    )
     return float(np.mean((rows == true_rows[:, 0]) | tie))
 
 
