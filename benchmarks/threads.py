@@ -10,8 +10,9 @@ evaluation episodes) in a process of its own, timed from start to exit. Two sett
              what faiss, OpenBLAS and MuJoCo's batch do when nothing limits them
 Prints (or, with --json, one JSON object):
   cores                                the cores this process may use
-  alone_auto_s / alone_all_cores_s     one run alone
-  side_by_side_auto_s / _all_cores_s   one run per core, started together (the slowest one)
+  alone_auto_s / alone_all_cores_s     one run alone (median of 3 timings)
+  side_by_side_auto_s / _all_cores_s   one run per core, started together (the slowest one;
+                                       median of 3)
   auto_alone_over_all_cores_alone      at most about 1: choosing per call is no slower alone
   auto_side_by_side_over_alone         about 1: runs side by side take as long as one
   all_cores_side_by_side_over_alone    what oversubscribed thread pools cost
@@ -36,6 +37,8 @@ import numpy as np
 from nnpolicy import threads
 from nnpolicy.index import FlatIndex
 
+REPEATS = 3
+"""Each timing is the median of this many: the machine is shared and one timing is noisy."""
 TRAIN = [
     "train",
     "--env",
@@ -116,8 +119,9 @@ def main() -> None:
         scratch = Path(folder)
         timed_runs(1, 1, None, scratch)  # imports and files warmed once, for all settings alike
         for name, fixed in (("auto", None), ("all_cores", cores)):
-            figures[f"alone_{name}_s"] = timed_runs(1, iterations, fixed, scratch)
-            figures[f"side_by_side_{name}_s"] = timed_runs(cores, iterations, fixed, scratch)
+            for key, count in (("alone", 1), ("side_by_side", cores)):
+                times = [timed_runs(count, iterations, fixed, scratch) for _ in range(REPEATS)]
+                figures[f"{key}_{name}_s"] = float(np.median(times))
     figures["auto_alone_over_all_cores_alone"] = (
         figures["alone_auto_s"] / figures["alone_all_cores_s"]
     )
