@@ -157,7 +157,7 @@ def plot(points: list[dict[str, Any]], path: str, tuples: int) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(figsize=(6, 4))
+    figure, axes = plt.subplots(figsize=(7, 4.2))
     for backend in dict.fromkeys(p["backend"] for p in points):
         mine = [p for p in points if p["backend"] == backend]
         axes.plot(

@@ -21,6 +21,19 @@ console = Console()
 errors = Console(stderr=True)
 
 
+def counting_progress(unit: str, transient: bool = False) -> Progress:
+    """A progress bar that counts done ``unit`` (episodes, runs, parts) against the total."""
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn(unit),
+        TimeRemainingColumn(),
+        console=console,
+        transient=transient,
+    )
+
+
 def cmd_envs(args: argparse.Namespace) -> None:
     """Print the registered tasks."""
     from nnpolicy.envs import TASKS
@@ -99,15 +112,7 @@ def cmd_train(args: argparse.Namespace) -> None:
                 f"{label:>{w}s}" for (_, label, _), w in zip(METRICS_SHOWN, widths, strict=True)
             )
         )
-        with Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("episodes"),
-            TimeRemainingColumn(),
-            console=console,
-            transient=True,
-        ) as progress:
+        with counting_progress("episodes", transient=True) as progress:
             bar = progress.add_task("training", total=remaining * per_iteration)
 
             def on_iteration(metrics: dict[str, float]) -> None:
@@ -539,14 +544,7 @@ def cmd_ablate(args: argparse.Namespace) -> None:
     if args.rebuild:
         console.print(f"report: {rebuild_study(out, study, command + ' --rebuild')}")
         return
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("runs"),
-        TimeRemainingColumn(),
-        console=console,
-    ) as progress:
+    with counting_progress("runs") as progress:
         bar = progress.add_task("ablations", total=None)
         run_study(
             out,
@@ -626,15 +624,7 @@ def cmd_explore(args: argparse.Namespace) -> None:
             *([f"--out {args.out}"] if args.out else []),
         ]
     )
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("cells"),
-        TimeRemainingColumn(),
-        console=console,
-        transient=True,
-    ) as progress:
+    with counting_progress("cells", transient=True) as progress:
         bar = progress.add_task("exploring", total=len(env_ids) * len(KINDS))
         table = exploration_table(
             env_ids,
@@ -712,14 +702,7 @@ def cmd_probe(args: argparse.Namespace) -> None:
             "nnpolicy probe needs --env ID, or --suite NAME (or --rebuild to redraw a card)"
         )
     else:
-        with Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("parts"),
-            TimeRemainingColumn(),
-            console=console,
-        ) as progress:
+        with counting_progress("parts") as progress:
             bar = progress.add_task(f"probe {args.env}", total=None)
             path = probe(
                 args.env,
@@ -766,14 +749,7 @@ def cmd_probe_suite(args: argparse.Namespace, out: Path) -> None:
             write_card(out / task.folder)
         path = write_suite(tasks, out)
     else:
-        with Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("parts"),
-            TimeRemainingColumn(),
-            console=console,
-        ) as progress:
+        with counting_progress("parts") as progress:
             bar = progress.add_task(f"suite {args.suite}", total=None)
 
             def starting(task: Any) -> None:
