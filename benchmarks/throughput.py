@@ -14,6 +14,7 @@ Prints a table (or, with --json, one JSON object) with:
   ivf_recall_1e6_random_states / _acting   how often the approximate index returns the exact
                              nearest tuple, for histories of fresh random episodes, and for
                              those NN-2 itself meets while acting
+  nn2_1e6_recall_acting      the recall on those NN-2 meets, of the backend that gave the speed
   bytes_per_tuple_1e6        resident memory of the NN-2 buffer and index, per stored tuple
   nn2_1e6_memory_mib         the same, in all
   sb3_sac_steps_s            Stable-Baselines3 SAC on HalfCheetah-v5 (when it is installed)
@@ -119,6 +120,7 @@ def main() -> None:
         acting = nn2.run_episodes(5, EVALUATE, 998, explore=False)  # histories NN-2 meets
         visited = np.concatenate([state_histories(e.observations, 4) for e in acting])
         out["ivf_recall_1e6_acting"] = recall_against_exact(nn2.index, visited, keys)
+        out["nn2_1e6_recall_acting"] = out["ivf_recall_1e6_acting"]  # the backend of the speed
         out["index_1e6"] = nn2.index.describe()  # type: ignore[assignment]
     try:
         import torch

@@ -82,7 +82,7 @@ def test_small_searches_get_one_thread_and_large_ones_the_share(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     monkeypatch.setattr(threads, "cores", lambda: 4)
-    assert threads.search_threads(10, 1_000, 68) == 1
+    assert threads.search_threads(2, 100, 68) == 1  # 13,600 multiply-adds: too small for a team
     assert threads.search_threads(1, 10_000_000, 68) == 1  # one query cannot be split
     assert threads.search_threads(100, 1_000_000, 68) == 4
     assert threads.search_threads(3, 10_000_000, 68) == 3  # no more threads than queries
