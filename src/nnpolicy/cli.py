@@ -685,6 +685,19 @@ def _add_explore_parser(sub: argparse._SubParsersAction) -> None:  # type: ignor
     explore.set_defaults(func=cmd_explore)
 
 
+def _probe_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The settings a probe of one task and a probe of a suite both take from the flags."""
+    return {
+        "budget": args.budget,
+        "seeds": args.seeds,
+        "iterations": args.iterations,
+        "eval_episodes": args.eval_episodes,
+        "sticky_episodes": args.sticky_episodes,
+        "ppo": not args.no_ppo,
+        "workers": args.workers,
+    }
+
+
 def cmd_probe(args: argparse.Namespace) -> None:
     """Probe a task: random exploration, NN-1, NN-2 (and PPO) at one budget; write its card."""
     from nnpolicy.probe import write_card
@@ -709,13 +722,7 @@ def cmd_probe(args: argparse.Namespace) -> None:
                 out,
                 threshold=args.threshold,
                 success=args.success,
-                budget=args.budget,
-                seeds=args.seeds,
-                iterations=args.iterations,
-                eval_episodes=args.eval_episodes,
-                sticky_episodes=args.sticky_episodes,
-                ppo=not args.no_ppo,
-                workers=args.workers,
+                **_probe_settings(args),
                 env_kwargs=_env_kwargs(args.env_kwargs),
                 on_plan=lambda jobs: progress.update(bar, total=len(jobs)),
                 on_done=lambda job: progress.advance(bar),
@@ -759,13 +766,7 @@ def cmd_probe_suite(args: argparse.Namespace, out: Path) -> None:
                 tasks,
                 out,
                 on_task=starting,
-                budget=args.budget,
-                seeds=args.seeds,
-                iterations=args.iterations,
-                eval_episodes=args.eval_episodes,
-                sticky_episodes=args.sticky_episodes,
-                ppo=not args.no_ppo,
-                workers=args.workers,
+                **_probe_settings(args),
                 on_plan=lambda jobs: progress.update(bar, total=len(jobs)),
                 on_done=lambda job: progress.advance(bar),
             )

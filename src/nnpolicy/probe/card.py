@@ -309,7 +309,8 @@ def _success_text(settings: dict[str, Any]) -> str:
     return f"return >= {settings['threshold']:g}"
 
 
-def _ci(value: dict[str, float] | None, digits: int = 2) -> str:
+def interval_text(value: dict[str, float] | None, digits: int = 2) -> str:
+    """A mean with its 95% interval, ``0.91 [0.90, 0.93]``; ``-`` for none."""
     if value is None:
         return "-"
     mean, low, high = value["mean"], value["low"], value["high"]
@@ -384,18 +385,20 @@ def card_markdown(card: dict[str, Any]) -> str:
     for kind in ("nn1", "nn2"):
         p = card[kind]
         lines.append(
-            f"| {POLICY_LABELS[kind]} | {_ci(p['final_success'])} | {_ci(p['final_return'])} |"
+            f"| {POLICY_LABELS[kind]} | {interval_text(p['final_success'])} "
+            f"| {interval_text(p['final_return'])} |"
         )
     ppo = card["ppo"]
     if ppo is not None:
         lines.append(
-            f"| PPO (Stable-Baselines3, {ppo['steps']:,} steps) | {_ci(ppo['final_success'])} "
-            f"| {_ci(ppo['final_return'])} |"
+            f"| PPO (Stable-Baselines3, {ppo['steps']:,} steps) "
+            f"| {interval_text(ppo['final_success'])} "
+            f"| {interval_text(ppo['final_return'])} |"
         )
     lines += [
         "",
         f"NN-1 minus NN-2 (open loop minus closed loop, paired by seed): "
-        f"{_ci(card['gap_nn1_minus_nn2'])}.",
+        f"{interval_text(card['gap_nn1_minus_nn2'])}.",
     ]
     if ppo is None:
         lines += ["", "PPO: not run (it needs nnpolicy[baselines]; --no-ppo leaves it out)."]
@@ -407,7 +410,10 @@ def card_markdown(card: dict[str, Any]) -> str:
         "|---|---|---|",
     ]
     for one, two in zip(card["nn1"]["sticky"], card["nn2"]["sticky"], strict=True):
-        lines.append(f"| {one['sticky']:g} | {_ci(one['success'])} | {_ci(two['success'])} |")
+        lines.append(
+            f"| {one['sticky']:g} | {interval_text(one['success'])} "
+            f"| {interval_text(two['success'])} |"
+        )
     lines += [
         "",
         "## Verdict rule",

@@ -191,16 +191,12 @@ def write_suite(tasks: tuple[SuiteTask, ...], out: Path) -> Path:
     return path
 
 
-def _ci(value: dict[str, float] | None, digits: int) -> str:
-    if value is None:
-        return "-"
-    return f"{value['mean']:.{digits}f} [{value['low']:.{digits}f}, {value['high']:.{digits}f}]"
-
-
 def _policy_cell(part: dict[str, Any] | None) -> str:
+    from nnpolicy.probe.card import interval_text
+
     if part is None:
         return "-"
-    return f"{_ci(part['success'], 2)}; return {_ci(part['return'], 1)}"
+    return f"{interval_text(part['success'], 2)}; return {interval_text(part['return'], 1)}"
 
 
 def suite_markdown(data: dict[str, Any]) -> str:
