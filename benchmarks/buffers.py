@@ -39,9 +39,10 @@ def random_episodes(policy: NNPolicy, count: int, iteration: int) -> list[Episod
         policy.index = saved
 
 
-def cheetah_nn2() -> NN2:
+def cheetah_nn2(index: str = "auto") -> NN2:
     """NN-2 on Sparse Half-Cheetah with short episodes, in batches of 100, seed 0."""
-    return NN2(CHEETAH, NNConfig(batch_episodes=100, seed=0, max_episode_steps=EPISODE_STEPS))
+    config = NNConfig(batch_episodes=100, seed=0, max_episode_steps=EPISODE_STEPS, index=index)
+    return NN2(CHEETAH, config)
 
 
 def fill(policy: NNPolicy, tuples: int, first_iteration: int = 100) -> int:

@@ -1,6 +1,6 @@
 """Collection speed of NN-1 and NN-2 against the simulator's own limits, measured in one run.
 
-Usage: python benchmarks/throughput.py [--json] [--quick]
+Usage: python benchmarks/throughput.py [--json] [--quick] [--index KIND]
 
 Prints a table (or, with --json, one JSON object) with:
   rollout_limit_steps_s      mujoco.rollout, random controls, HalfCheetah, all cores
@@ -11,14 +11,17 @@ Prints a table (or, with --json, one JSON object) with:
   nn2_1e6_over_gym_step_rate
   query_ms_batch100_1e6      one batched query of 100 state histories against 1e6 tuples
   query_ms_batch100_1e6_exact   the same with exact faiss search, for reference
-  ivf_recall_1e6_random_states / _acting   how often the approximate index returns the exact
-                             nearest tuple, for histories of fresh random episodes, and for
-                             those NN-2 itself meets while acting
+  ivf_recall_1e6_random_states / _acting   how often NN-2's index (the inverted file, or the
+                             one --index names) returns the exact nearest tuple, for histories
+                             of fresh random episodes, and for those NN-2 itself meets acting
   nn2_1e6_recall_acting      the recall on those NN-2 meets, of the backend that gave the speed
   bytes_per_tuple_1e6        resident memory of the NN-2 buffer and index, per stored tuple
   nn2_1e6_memory_mib         the same, in all
   sb3_sac_steps_s            Stable-Baselines3 SAC on HalfCheetah-v5 (when it is installed)
-Stored tuples are real: state histories of random-action Half-Cheetah episodes.
+  index_add_us_per_key_1e6   microseconds a key to add the acting histories to that index
+  index_1e6                  what NN-2's index was at 1e6 tuples (backend, settings, recall)
+Stored tuples are real: state histories of random-action Half-Cheetah episodes. NN-2 searches
+with --index (default auto: exact below 10,000 tuples, the inverted file above; hnsw: a graph).
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ import numpy as np
 from mujoco import rollout
 
 from buffers import CHEETAH, cheetah_nn2, fill, random_episodes, resident_bytes
-from nnpolicy.index import FlatIndex, recall_against_exact
+from nnpolicy.index import INDEX_KINDS, FlatIndex, recall_against_exact
 from nnpolicy.policies import NN1, NNConfig, state_histories
 from nnpolicy.rollout.episodes import EVALUATE, TRAIN
 
@@ -79,6 +82,7 @@ def main() -> None:
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="stop NN-2 at 1e5 tuples")
+    parser.add_argument("--index", default="auto", choices=INDEX_KINDS, help="NN-2's index")
     args = parser.parse_args()
     out: dict[str, float] = {}
     out["rollout_limit_steps_s"] = rollout_limit(100, 1000)
@@ -89,7 +93,7 @@ def main() -> None:
     out["nn1_collect_steps_s"] = collect_rate(nn1, 100, 1)
     out["nn1_over_rollout_limit"] = out["nn1_collect_steps_s"] / out["rollout_limit_steps_s"]
 
-    nn2 = cheetah_nn2()
+    nn2 = cheetah_nn2(args.index)
     before = resident_bytes()
     sizes = (10_000, 100_000) if args.quick else (10_000, 100_000, 1_000_000)
     filler = 100
@@ -122,6 +126,9 @@ def main() -> None:
         out["ivf_recall_1e6_acting"] = recall_against_exact(nn2.index, visited, keys)
         out["nn2_1e6_recall_acting"] = out["ivf_recall_1e6_acting"]  # the backend of the speed
         out["index_1e6"] = nn2.index.describe()  # type: ignore[assignment]
+        start = time.perf_counter()  # last: the index grows past the buffer it serves
+        nn2.index.add(visited)
+        out["index_add_us_per_key_1e6"] = 1e6 * (time.perf_counter() - start) / len(visited)
     try:
         import torch
         from stable_baselines3 import SAC

@@ -183,7 +183,7 @@ CLI_CASES = [
     ("episodes negative", [*TRAIN_NEW, "--train-episodes", "-3"], None, "train_episodes must"),
     ("policy unknown", [*TRAIN_NEW, "--policy", "nn3"], None, "invalid choice"),
     ("noise unknown", [*TRAIN_NEW, "--noise", "pink"], None, "invalid choice"),
-    ("index unknown", [*TRAIN_NEW, "--index", "hnsw"], None, "invalid choice"),
+    ("index unknown", [*TRAIN_NEW, "--index", "lsh"], None, "invalid choice"),
     ("flag unknown", [*TRAIN_NEW, "--foo"], None, "unrecognized arguments"),
     ("env missing", ["train", "--out", "new"], None, "required: --env"),
     ("no command", [], None, "required: command"),

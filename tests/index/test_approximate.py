@@ -38,7 +38,7 @@ def test_auto_index_switches_by_size_and_keeps_row_numbers():
 
 
 def test_make_index_kinds():
-    for kind in ("auto", "exact", "ivf", "bruteforce"):
+    for kind in ("auto", "exact", "ivf", "hnsw", "bruteforce"):
         index = make_index(kind, 4)
         index.add(np.eye(4))
         assert index.search(np.eye(4))[1].tolist() == [0, 1, 2, 3]
@@ -46,7 +46,7 @@ def test_make_index_kinds():
 
 def test_removing_the_oldest_keys_renumbers_the_rest_in_every_backend():
     keys = manifold_keys(30_000, seed=2)
-    for kind in ("exact", "ivf", "bruteforce", "auto"):
+    for kind in ("exact", "ivf", "hnsw", "bruteforce", "auto"):
         index = make_index(kind, 20)
         index.add(keys[:20_000])
         index.remove_first(5_000)

@@ -4,7 +4,7 @@ import pytest
 from nnpolicy.index import BruteForceIndex, FlatIndex, make_index
 
 
-@pytest.mark.parametrize("kind", ["exact", "ivf", "auto", "bruteforce"])
+@pytest.mark.parametrize("kind", ["exact", "ivf", "hnsw", "auto", "bruteforce"])
 def test_knn_returns_the_k_nearest_in_order_as_the_reference_does(kind):
     rng = np.random.default_rng(1)
     keys = rng.standard_normal((400, 6))
@@ -16,7 +16,7 @@ def test_knn_returns_the_k_nearest_in_order_as_the_reference_does(kind):
     ref_distances, ref_rows = reference.knn(queries, 5)
     assert rows.shape == distances.shape == (20, 5) and rows.dtype == np.int64
     assert np.all(np.diff(distances, axis=1) >= 0)
-    if kind == "ivf":  # approximate: most neighbours found, never a missing row
+    if kind in ("ivf", "hnsw"):  # approximate: most neighbours found, never a missing row
         assert np.mean(rows == ref_rows) > 0.8 and rows.min() >= 0
     else:
         np.testing.assert_array_equal(rows, ref_rows)

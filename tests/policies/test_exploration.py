@@ -220,7 +220,7 @@ def test_buffer_keeps_chosen_episodes_in_order():
     assert policy.buffer.episode_returns().tolist() == [2.0, 4.0, 6.0]
 
 
-@pytest.mark.parametrize(("cls", "index"), [(NN1, "exact"), (NN2, "ivf")])
+@pytest.mark.parametrize(("cls", "index"), [(NN1, "exact"), (NN2, "ivf"), (NN2, "hnsw")])
 def test_a_saved_and_loaded_top_k_policy_continues_as_an_uninterrupted_one(tmp_path, cls, index):
     config = NNConfig(
         threshold=-40.0,

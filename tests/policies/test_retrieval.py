@@ -113,7 +113,7 @@ def test_predict_replans_as_evaluation_does():
 
 
 @pytest.mark.filterwarnings("error::RuntimeWarning")  # the recall check once overflowed here
-@pytest.mark.parametrize("index", ["exact", "ivf"])
+@pytest.mark.parametrize("index", ["exact", "ivf", "hnsw"])
 def test_a_saved_replanning_policy_continues_as_an_uninterrupted_one(tmp_path, index):
     config = NNConfig(
         replan_drift=0.05, train_episodes=20, eval_episodes=5, buffer_size=15, index=index, seed=3
@@ -124,7 +124,7 @@ def test_a_saved_replanning_policy_continues_as_an_uninterrupted_one(tmp_path, i
     part_rows = metric_rows(part, 1)
     part.save(tmp_path / "p")
     saved = json.loads((tmp_path / "p" / "policy.json").read_text())
-    assert saved["step_index_state"]["backend"] == ("ivf" if index == "ivf" else "exact")
+    assert saved["step_index_state"]["backend"] == index
     resumed = NNPolicy.load(tmp_path / "p")
     part_rows += metric_rows(resumed, 2)
     assert part_rows == whole_rows
@@ -145,9 +145,9 @@ def test_a_step_index_that_the_config_does_not_ask_for_is_refused(tmp_path):
     meta_path.write_text(json.dumps(meta))
     with pytest.raises(NNPolicyError, match="step_index_state but the config has no replan"):
         NNPolicy.load(tmp_path / "p")
-    meta["step_index_state"] = {"backend": "hnsw"}
+    meta["step_index_state"] = {"backend": "lsh"}
     meta_path.write_text(json.dumps(meta))
-    with pytest.raises(NNPolicyError, match="backend must be one of exact, ivf"):
+    with pytest.raises(NNPolicyError, match="backend must be one of exact, ivf, hnsw"):
         NNPolicy.load(tmp_path / "p")
 
 

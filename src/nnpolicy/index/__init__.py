@@ -11,20 +11,25 @@ from nnpolicy.index.approximate import (
 )
 from nnpolicy.index.base import NeighbourIndex
 from nnpolicy.index.exact import BruteForceIndex, FlatIndex
+from nnpolicy.index.graph import HNSWIndex
 
-INDEX_KINDS = ("auto", "exact", "ivf", "bruteforce")
+INDEX_KINDS = ("auto", "exact", "ivf", "hnsw", "bruteforce")
 
 
 def make_index(kind: str, dim: int) -> NeighbourIndex:
     """A new, empty index of the named kind.
 
     ``auto`` searches exactly below 10,000 keys and with an inverted file above; ``ivf`` is the
-    inverted file from the first key on (trained on the first keys added, retrained as it grows).
+    inverted file from the first key on (trained on the first keys added, retrained as it grows);
+    ``hnsw`` is a graph from the first key on (no training; slower to add to than the inverted
+    file, faster and closer to exact at a million keys).
     """
     if kind == "auto":
         return AutoIndex(dim)
     if kind == "ivf":
         return AutoIndex(dim, switch_at=1)
+    if kind == "hnsw":
+        return AutoIndex(dim, switch_at=1, approximate="hnsw")
     if kind == "exact":
         return FlatIndex(dim)
     if kind == "bruteforce":
@@ -37,6 +42,7 @@ __all__ = [
     "AutoIndex",
     "BruteForceIndex",
     "FlatIndex",
+    "HNSWIndex",
     "IVFIndex",
     "NeighbourIndex",
     "make_index",

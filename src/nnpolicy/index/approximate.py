@@ -1,4 +1,4 @@
-"""Approximate search for large buffers: faiss's inverted-file index, and the automatic choice.
+"""Approximate search for large buffers: faiss's inverted-file index, and the automatic switch.
 
 State histories lie on a low-dimensional set, so an inverted file (k-means cells, a few probed
 per query) finds the exact nearest neighbour almost always; the automatic index measures how
@@ -16,8 +16,11 @@ import numpy as np
 from nnpolicy import threads
 from nnpolicy.index.base import as_keys, check_k
 from nnpolicy.index.exact import FaissIndex, FlatIndex
+from nnpolicy.index.graph import HNSWIndex
 
 RECALL_QUERIES = 256
+APPROXIMATE = ("ivf", "hnsw")
+"""The approximate indexes ``AutoIndex`` switches to."""
 
 
 class IVFIndex(FaissIndex):
@@ -141,6 +144,23 @@ class IVFIndex(FaissIndex):
             )
         return index
 
+    def matches(self, rows: np.ndarray, expected: np.ndarray) -> bool:
+        """Whether the keys at ``rows`` are ``expected``, to the 16-bit rounding."""
+        stored = self._index.reconstruct_batch(np.asarray(rows, dtype=np.int64) + self._removed)
+        expected = as_keys(expected, self.dim)
+        # Cells store each key's residual from its centroid in 16 bits: the rounding scales with
+        # the whole residual (a velocity of 100 beside an angle of 0.2; a small key in a cell
+        # whose centroid lies far off), so compare whole keys, to the size of their residuals.
+        _, cells = self._quantizer.search(expected, 1)
+        residual = expected - self._quantizer.reconstruct_batch(cells[:, 0])
+        scale = np.maximum(np.linalg.norm(expected, axis=1), np.linalg.norm(residual, axis=1))
+        error = np.linalg.norm(stored - expected, axis=1)
+        return bool(np.all(error <= 2e-3 * scale + 1e-3))
+
+    def state_numbers(self) -> dict[str, int]:
+        """What ``from_bytes`` needs beside the index."""
+        return {"removed": self._removed, "next_id": self._next_id}
+
     def describe(self) -> dict[str, Any]:
         """Backend and settings, for a run's metadata."""
         return {"backend": "ivf-sqfp16", "nlist": self.nlist, "nprobe": int(self._index.nprobe)}
@@ -176,128 +196,148 @@ def recall_against_exact(index: Any, queries: np.ndarray, keys: np.ndarray) -> f
 
 
 class AutoIndex:
-    """Exact search while small; an inverted file once it holds ``switch_at`` keys.
+    """Exact search while small; an approximate index once it holds ``switch_at`` keys.
 
     Exact search costs about a millisecond a step for ten queries against 10,000 keys on one
     core, twenty times what the inverted file costs, and collection makes one query a step.
 
-    The inverted file is retrained whenever the number of keys has grown ``growth`` times since
-    its last training, or when half of the keys it was trained on have been evicted (its cells
-    then describe data that is gone), so its cells keep fitting the data; each (re)build
-    measures recall. ``state`` and ``restore`` carry the trained cells across a save, so that a
-    loaded policy searches exactly as the live one did.
+    ``approximate`` names the index it switches to: ``ivf``, the inverted file, is retrained
+    whenever the number of keys has grown ``growth`` times since its last training, or when half
+    of the keys it was trained on have been evicted (its cells then describe data that is gone),
+    so its cells keep fitting the data; ``hnsw``, the graph, needs no training, only grows, and
+    rebuilds itself after evictions. Each (re)build, and for the graph each ``growth``-fold
+    growth, measures recall. ``state`` and ``restore`` carry the approximate index across a
+    save, so that a loaded policy searches exactly as the live one did.
     """
 
-    def __init__(self, dim: int, switch_at: int = 10_000, nprobe: int = 8, growth: float = 4.0):
+    def __init__(
+        self,
+        dim: int,
+        switch_at: int = 10_000,
+        nprobe: int = 8,
+        growth: float = 4.0,
+        approximate: str = "ivf",
+    ):
+        if approximate not in APPROXIMATE:
+            raise ValueError(f"approximate must be one of {', '.join(APPROXIMATE)}")
         self.dim = dim
         self.switch_at = switch_at
         self.nprobe = nprobe
         self.growth = growth
+        self.approximate = approximate
         self._exact: FlatIndex | None = FlatIndex(dim)
-        self._ivf: IVFIndex | None = None
+        self._approx: IVFIndex | HNSWIndex | None = None
         self._trained_at = 0
         self._removed_since_training = 0
         self.recall: float | None = None
 
     def __len__(self) -> int:
-        return len(self._ivf) if self._ivf is not None else len(self._exact or [])
+        return len(self._approx) if self._approx is not None else len(self._exact or [])
 
     def add(self, keys: np.ndarray) -> None:
-        """Append ``keys``, switching to (or retraining) the inverted file when due."""
-        if self._ivf is None:
+        """Append ``keys``, switching to (or retraining) the approximate index when due."""
+        if self._approx is None:
             assert self._exact is not None
             self._exact.add(keys)
             if len(self._exact) >= self.switch_at:
                 self._build(self._exact.all_keys())
-        else:
-            self._ivf.add(keys)
-            if len(self._ivf) >= self.growth * self._trained_at:
-                self._build(self._ivf.all_keys())
+            return
+        self._approx.add(keys)
+        if len(self._approx) >= self.growth * self._trained_at:
+            if isinstance(self._approx, IVFIndex):
+                self._build(self._approx.all_keys())
+            else:  # a graph fits whatever it holds: only measure it again
+                self._measure(self._approx.all_keys())
 
     def _build(self, keys: np.ndarray) -> None:
         threads.apply(threads.share())  # k-means and the recall check are large work
-        self._ivf = IVFIndex.from_keys(keys, self.nprobe)
+        if self.approximate == "ivf":
+            self._approx = IVFIndex.from_keys(keys, self.nprobe)
+        else:
+            self._approx = HNSWIndex.from_keys(keys)
         self._exact = None
-        self._trained_at = len(keys)
         self._removed_since_training = 0
-        self.recall = measured_recall(self._ivf, keys)
+        self._measure(keys)
+
+    def _measure(self, keys: np.ndarray) -> None:
+        threads.apply(threads.share())
+        self._trained_at = len(keys)
+        self.recall = measured_recall(self._approx, keys)
 
     def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest stored key of each query (approximate once switched)."""
-        active = self._ivf if self._ivf is not None else self._exact
+        active = self._approx if self._approx is not None else self._exact
         assert active is not None
         return active.search(queries)
 
     def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest stored keys of each query (approximate once switched)."""
-        active = self._ivf if self._ivf is not None else self._exact
+        active = self._approx if self._approx is not None else self._exact
         assert active is not None
         return active.knn(queries, k)
 
     def remove_first(self, count: int) -> None:
         """Remove the ``count`` oldest keys, from whichever backend is active."""
-        if self._ivf is None:
+        if self._approx is None:
             assert self._exact is not None
             self._exact.remove_first(count)
             return
-        self._ivf.remove_first(count)
+        self._approx.remove_first(count)
+        if not isinstance(self._approx, IVFIndex):
+            return  # the graph rebuilds itself
         self._removed_since_training += count
-        if 2 * self._removed_since_training >= self._trained_at and len(self._ivf) > 0:
-            self._build(self._ivf.all_keys())
+        if 2 * self._removed_since_training >= self._trained_at and len(self._approx) > 0:
+            self._build(self._approx.all_keys())
 
     def reset(self) -> None:
         """Remove every key and go back to exact search."""
-        self._exact, self._ivf, self._trained_at, self.recall = FlatIndex(self.dim), None, 0, None
-        self._removed_since_training = 0
+        self._exact, self._approx, self._trained_at = FlatIndex(self.dim), None, 0
+        self.recall, self._removed_since_training = None, 0
 
     def describe(self) -> dict[str, Any]:
         """Which backend is active, and its measured recall once approximate."""
-        if self._ivf is None:
+        if self._approx is None:
             return {"backend": "exact", "switch_at": self.switch_at}
-        return {**self._ivf.describe(), "recall": self.recall, "trained_on": self._trained_at}
+        measured = "trained_on" if isinstance(self._approx, IVFIndex) else "measured_on"
+        return {**self._approx.describe(), "recall": self.recall, measured: self._trained_at}
 
     def state(self) -> tuple[dict[str, Any], bytes | None]:
-        """What ``restore`` needs: plain numbers, and the trained inverted file if one is active.
+        """What ``restore`` needs: plain numbers, and the approximate index if one is active.
 
         While exact, the keys are all there is: None, rebuilt from the buffer on loading.
         """
-        if self._ivf is None:
+        if self._approx is None:
             return {"backend": "exact"}, None
         numbers = {
-            "backend": "ivf",
+            "backend": self.approximate,
             "trained_at": self._trained_at,
             "removed_since_training": self._removed_since_training,
             "recall": self.recall,
-            "removed": self._ivf._removed,
-            "next_id": self._ivf._next_id,
+            **self._approx.state_numbers(),
         }
-        return numbers, self._ivf.to_bytes()
+        return numbers, self._approx.to_bytes()
 
     def restore(self, numbers: dict[str, Any], data: bytes, keys: np.ndarray) -> None:
-        """Take up the inverted file that ``state`` described, checked against ``keys``.
+        """Take up the approximate index that ``state`` described, checked against ``keys``.
 
-        ``keys`` are the buffer's keys in row order: the restored index must hold as many, of
-        this dimension, and a sample of them read back must match (to the 16-bit rounding).
+        ``keys`` are the buffer's keys in row order: the restored index must be of this kind,
+        hold as many keys, of this dimension, and a sample of them read back must match.
         """
-        ivf = IVFIndex.from_bytes(data, int(numbers["removed"]), int(numbers["next_id"]))
-        if ivf.dim != self.dim or len(ivf) != len(keys):
+        if numbers["backend"] != self.approximate:
             raise ValueError(
-                f"the saved index holds {len(ivf)} keys of size {ivf.dim}; the buffer has "
+                f"it holds an index of kind {numbers['backend']!r}, not {self.approximate!r}"
+            )
+        kind = IVFIndex if self.approximate == "ivf" else HNSWIndex
+        approx = kind.from_bytes(data, int(numbers["removed"]), int(numbers["next_id"]))
+        if approx.dim != self.dim or len(approx) != len(keys):
+            raise ValueError(
+                f"the saved index holds {len(approx)} keys of size {approx.dim}; the buffer has "
                 f"{len(keys)} of size {self.dim}"
             )
         sample = np.unique(np.linspace(0, len(keys) - 1, min(len(keys), 64)).astype(np.int64))
-        stored = ivf._index.reconstruct_batch(sample + ivf._removed)
-        expected = as_keys(keys[sample], self.dim)
-        # Cells store each key's residual from its centroid in 16 bits: the rounding scales with
-        # the whole residual (a velocity of 100 beside an angle of 0.2; a small key in a cell
-        # whose centroid lies far off), so compare whole keys, to the size of their residuals.
-        _, cells = ivf._quantizer.search(expected, 1)
-        residual = expected - ivf._quantizer.reconstruct_batch(cells[:, 0])
-        scale = np.maximum(np.linalg.norm(expected, axis=1), np.linalg.norm(residual, axis=1))
-        error = np.linalg.norm(stored - expected, axis=1)
-        if np.any(error > 2e-3 * scale + 1e-3):
+        if not approx.matches(sample, keys[sample]):
             raise ValueError("the saved index does not hold the buffer's keys")
-        self._ivf, self._exact = ivf, None
+        self._approx, self._exact = approx, None
         self._trained_at = int(numbers["trained_at"])
         self._removed_since_training = int(numbers["removed_since_training"])
         recall = numbers.get("recall")

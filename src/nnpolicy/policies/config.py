@@ -102,7 +102,8 @@ class NNConfig:
     """Root seed: fixes every episode's start, noise and random action."""
     index: str = "auto"
     """Nearest-neighbour search: auto (exact below 10,000 keys, an inverted file above), exact,
-    ivf (the inverted file from the first key on) or bruteforce (the numpy reference)."""
+    ivf (the inverted file from the first key on), hnsw (a graph from the first key on: closer to
+    exact and faster than ivf at a million keys) or bruteforce (the numpy reference)."""
     key_scale: str = "none"
     """Weights of the retrieval distance: none (plain Euclidean, as the paper) or std (each
     observation dimension divided by its spread on the task, measured from the seed)."""

@@ -18,6 +18,7 @@ import numpy as np
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.files import partial_name, remove, remove_partials, replace, write_json_atomic
+from nnpolicy.index.approximate import APPROXIMATE
 from nnpolicy.policies.buffer import Buffer
 from nnpolicy.policies.config import POLICY_KINDS, NNConfig
 from nnpolicy.validation import COUNT, POSITIVE, Field, check_fields
@@ -58,7 +59,7 @@ META_FIELDS = {
     "archive": Field("dict", optional=True),
 }
 INDEX_FIELDS = {
-    "backend": Field("str", choices=("exact", "ivf")),
+    "backend": Field("str", choices=("exact", *APPROXIMATE)),
     "file": Field("str", optional=True),
     "sha256": Field("str", optional=True),
     "trained_at": Field("int", minimum=1, maximum=10**12, optional=True),
@@ -211,7 +212,7 @@ def read_meta(folder: Path) -> dict[str, Any]:
 
 def _check_index_state(index: dict[str, Any], meta_path: Path) -> None:
     check_fields(index, INDEX_FIELDS, f"{meta_path}, index_state")
-    if index["backend"] == "ivf":
+    if index["backend"] in APPROXIMATE:
         missing = [k for k in INDEX_FIELDS if k != "recall" and index.get(k) is None]
         if missing:
             raise NNPolicyError(f"{meta_path}, index_state lacks {', '.join(missing)}")
@@ -319,7 +320,7 @@ def load_policy(folder: Path, env_id: str | None = None) -> NNPolicy:
             saved_archive, policy.observation_size, policy.action_size, str(folder / META_FILE)
         )
     saved_index = meta.get("index_state", {"backend": "exact"})
-    if saved_index["backend"] == "ivf":
+    if saved_index["backend"] in APPROXIMATE:
         _restore_index(policy, folder, saved_index)
         policy.rebuild_step_index()
     else:
@@ -333,14 +334,14 @@ def load_policy(folder: Path, env_id: str | None = None) -> NNPolicy:
 
 
 def _restore_step_index(policy: NNPolicy, folder: Path, saved: dict[str, Any] | None) -> None:
-    """Take up a saved inverted file of every step (NN-1 with replan_drift), if one was saved.
+    """Take up a saved approximate index of every step (NN-1 with replan_drift), if one was saved.
 
     An exact one was rebuilt from the buffer with the main index. A saved one without
-    replan_drift in the config, or the other way round with an inverted file, is refused.
+    replan_drift in the config, or the other way round with an approximate one, is refused.
     """
     if saved is None:
         if policy.step_index is not None and len(policy.step_index) > 0:
-            if str(policy.step_index.describe()["backend"]).startswith("ivf"):
+            if policy.step_index.describe()["backend"] != "exact":
                 raise NNPolicyError(
                     f"{folder}: {META_FILE} holds no step_index_state, which replan_drift needs"
                 )
@@ -349,7 +350,7 @@ def _restore_step_index(policy: NNPolicy, folder: Path, saved: dict[str, Any] | 
         raise NNPolicyError(
             f"{folder}: {META_FILE} holds a step_index_state but the config has no replan_drift"
         )
-    if saved["backend"] == "ivf":
+    if saved["backend"] in APPROXIMATE:
         _restore_index(policy, folder, saved, policy.step_index, policy.step_keys(0))
 
 
@@ -360,7 +361,7 @@ def _restore_index(
     target: Any = None,
     keys: np.ndarray | None = None,
 ) -> None:
-    """Take up the saved inverted file, so that the loaded policy searches as the saved one.
+    """Take up the saved approximate index, so that the loaded policy searches as the saved one.
 
     ``target`` and ``keys``: another index of the policy and its keys (default: the index of
     its retrieval keys).

@@ -1,0 +1,163 @@
+"""Approximate search on a graph: faiss's HNSW index, grown key by key, with the oldest evicted.
+
+A navigable small-world graph needs no training, so a growing buffer only adds to it; its search
+visits ``ef_search`` candidates, about as many distances as a probed cell holds, and finds the
+exact neighbour of NN-2's Half-Cheetah histories far more often than an inverted file of equal
+speed (``benchmarks/search_curve.py``).
+
+faiss cannot take a node out of the graph. Evicting the oldest keys therefore marks them dead:
+searches skip them through an id range, they still route searches across the graph, and once
+they are half of it the graph is built again from the live keys.
+
+A graph built on several threads depends on their timing, and faiss draws each new node's level
+from a generator that a saved graph does not keep. Keys are therefore added on one thread, from a
+generator seeded by the number of keys already in the graph: the same keys, added in the same
+batches, give the same graph, whether or not it was saved and loaded between two batches.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import faiss
+import numpy as np
+
+from nnpolicy import threads
+from nnpolicy.index.base import as_keys, check_k
+from nnpolicy.index.exact import FaissIndex
+
+LINKS = 32
+EF_SEARCH = 32
+EF_CONSTRUCTION = 40
+LEVEL_SEED = 12345  # faiss's own seed for a new graph
+
+
+class HNSWIndex(FaissIndex):
+    """faiss's ``IndexHNSWFlat``: float32 keys, ``links`` links a node, ``ef_search`` candidates.
+
+    Rows are numbered from the oldest live key; ids ``< removed`` are dead (evicted).
+    """
+
+    def __init__(
+        self,
+        dim: int,
+        links: int = LINKS,
+        ef_search: int = EF_SEARCH,
+        ef_construction: int = EF_CONSTRUCTION,
+    ):
+        self.dim = dim
+        self._index = faiss.IndexHNSWFlat(dim, links)
+        self._index.hnsw.efSearch = ef_search
+        self._index.hnsw.efConstruction = ef_construction
+        self._removed = 0
+
+    @classmethod
+    def from_keys(cls, keys: np.ndarray, **settings: int) -> HNSWIndex:
+        """A graph of ``keys``."""
+        index = cls(keys.shape[1], **settings)
+        index.add(keys)
+        return index
+
+    def __len__(self) -> int:
+        return int(self._index.ntotal) - self._removed
+
+    @property
+    def links(self) -> int:
+        """Links a node has on the graph's base level (faiss's M)."""
+        return int(self._index.hnsw.nb_neighbors(1))
+
+    @property
+    def ef_search(self) -> int:
+        """Candidates a search keeps (faiss's efSearch)."""
+        return int(self._index.hnsw.efSearch)
+
+    def scanned_fraction(self) -> float:
+        """About the share of the keys one query compares itself with: its candidates' links."""
+        return min(1.0, 4 * self.ef_search * self.links / max(len(self), 1))
+
+    def add(self, keys: np.ndarray) -> None:
+        """Append ``keys``, on one thread (see the module's note on determinism)."""
+        keys = as_keys(keys, self.dim)
+        threads.apply(1)
+        level_seed = LEVEL_SEED + int(self._index.ntotal)
+        self._index.hnsw.rng = faiss.RandomGenerator(level_seed)  # type: ignore[attr-defined]
+        self._index.add(keys)
+
+    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Approximate ``k`` nearest live keys of each query, nearest first, never missing.
+
+        A query for which the graph search found fewer than ``k`` live keys (possible only
+        among many dead ones) is answered by exact search over the live keys.
+        """
+        k = check_k(k, len(self))
+        keys = as_keys(queries, self.dim)
+        self.use_threads_for(len(keys))
+        if self._removed:
+            # the selector must outlive the call: the parameters only point to it
+            live = faiss.IDSelectorRange(self._removed, int(self._index.ntotal))
+            params = faiss.SearchParametersHNSW(sel=live, efSearch=self.ef_search)  # type: ignore[call-arg]
+            distances, ids = self._index.search(keys, k, params=params)
+        else:
+            distances, ids = self._index.search(keys, k)
+        missing = np.flatnonzero((ids < 0).any(axis=1))
+        if len(missing):
+            distances[missing], rows = faiss.knn(keys[missing], self.all_keys(), k)
+            ids[missing] = rows + self._removed
+        return distances, ids.astype(np.int64) - self._removed
+
+    def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Approximate nearest live key of each query, never a missing one."""
+        if len(self) == 0:
+            raise ValueError("search in an empty index")
+        distances, rows = self.knn(queries, 1)
+        return distances[:, 0], rows[:, 0]
+
+    def all_keys(self) -> np.ndarray:
+        """Every live key, in row order (exactly as added: the graph keeps float32 keys)."""
+        return self._index.reconstruct_n(self._removed, len(self))
+
+    def remove_first(self, count: int) -> None:
+        """Evict the ``count`` oldest keys; rebuild the graph once half of it is dead."""
+        if not 0 <= count <= len(self):
+            raise ValueError(f"cannot remove {count} of {len(self)} keys")
+        self._removed += count
+        if 2 * self._removed >= int(self._index.ntotal):
+            live = self.all_keys()
+            self.reset()
+            self.add(live)
+
+    def reset(self) -> None:
+        """Remove every key (the settings stay)."""
+        self._index.reset()
+        self._removed = 0
+
+    def matches(self, rows: np.ndarray, expected: np.ndarray) -> bool:
+        """Whether the live keys at ``rows`` are ``expected`` (float32, so exactly)."""
+        stored = self._index.reconstruct_batch(np.asarray(rows, dtype=np.int64) + self._removed)
+        return bool(np.array_equal(stored, as_keys(expected, self.dim)))
+
+    def state_numbers(self) -> dict[str, int]:
+        """What ``from_bytes`` needs beside the graph."""
+        return {"removed": self._removed, "next_id": int(self._index.ntotal)}
+
+    def to_bytes(self) -> bytes:
+        """The graph with its keys, in faiss's own serialisation."""
+        return bytes(faiss.serialize_index(self._index))
+
+    @classmethod
+    def from_bytes(cls, data: bytes, removed: int, next_id: int) -> HNSWIndex:
+        """The graph ``to_bytes`` wrote; ``removed`` and ``next_id`` as they were then."""
+        index = cls.__new__(cls)
+        loaded = faiss.deserialize_index(np.frombuffer(data, dtype=np.uint8))
+        if not isinstance(loaded, faiss.IndexHNSWFlat):
+            raise ValueError(f"expected an HNSW index, got {type(loaded).__name__}")
+        index._index, index.dim, index._removed = loaded, int(loaded.d), int(removed)
+        if int(loaded.ntotal) != next_id or not 0 <= removed <= next_id:
+            raise ValueError(
+                f"the index holds {int(loaded.ntotal)} keys, its record says {next_id}"
+            )
+        return index
+
+    def describe(self) -> dict[str, Any]:
+        """Backend and settings, for a run's metadata."""
+        return {"backend": "hnsw", "links": self.links, "ef_search": self.ef_search}

@@ -1,0 +1,105 @@
+import faiss
+import numpy as np
+import pytest
+
+from nnpolicy import threads
+from nnpolicy.index import AutoIndex, BruteForceIndex, HNSWIndex, make_index, measured_recall
+
+
+def manifold_keys(count, dim=20, seed=0):
+    rng = np.random.default_rng(seed)
+    basis = rng.standard_normal((3, dim))
+    return np.tanh(rng.standard_normal((count, 3))) @ basis + 0.01 * rng.standard_normal(
+        (count, dim)
+    )
+
+
+def test_the_graph_finds_the_exact_neighbour_on_data_near_a_low_dimensional_set():
+    keys = manifold_keys(20_000)
+    index = HNSWIndex.from_keys(keys)
+    assert len(index) == 20_000
+    assert measured_recall(index, keys) >= 0.95
+    assert index.search(keys[[3, 999, 19_999]])[1].tolist() == [3, 999, 19_999]
+    assert index.describe() == {"backend": "hnsw", "links": 32, "ef_search": 32}
+
+
+def test_evicted_keys_are_never_answered_and_the_graph_is_rebuilt_once_half_is_dead():
+    keys = manifold_keys(4_000, seed=1)
+    index = HNSWIndex.from_keys(keys[:3_000])
+    index.remove_first(1_000)
+    assert len(index) == 2_000 and index._index.ntotal == 3_000  # dead, still routing
+    distances, rows = index.knn(keys[:1_000], 3)  # queries exactly where the dead keys are
+    assert rows.min() >= 0 and rows.max() < 2_000
+    reference = BruteForceIndex(20)
+    reference.add(keys[1_000:3_000])
+    assert np.mean(rows[:, 0] == reference.search(keys[:1_000])[1]) > 0.9
+    assert index.search(keys[[1_000, 2_999]])[1].tolist() == [0, 1_999]
+    index.add(keys[3_000:])
+    index.remove_first(1_000)  # 2,000 of 4,000 dead: rebuilt from the live keys
+    assert len(index) == index._index.ntotal == 2_000
+    assert index.search(keys[[2_000, 3_999]])[1].tolist() == [0, 1_999]
+    np.testing.assert_array_equal(index.all_keys(), keys[2_000:].astype(np.float32))
+
+
+def test_when_the_graph_search_finds_too_few_live_keys_exact_search_answers():
+    keys = manifold_keys(1_000, seed=2)
+    index = HNSWIndex.from_keys(keys)
+    index.remove_first(490)  # 510 live of 1,000: not yet rebuilt
+    _, rows = index.knn(keys[:20], 510)  # every live key: more than the graph search finds
+    assert np.all(np.sort(rows, axis=1) == np.arange(510))
+    reference = BruteForceIndex(20)
+    reference.add(keys[490:])
+    np.testing.assert_array_equal(rows[:, :5], reference.knn(keys[:20], 5)[1])
+
+
+def test_a_graph_saved_between_two_batches_grows_into_the_uninterrupted_one():
+    keys = manifold_keys(6_000, seed=3).astype(np.float32)
+    whole = HNSWIndex(20)
+    whole.add(keys[:2_000])
+    whole.add(keys[2_000:])
+    part = HNSWIndex(20)
+    part.add(keys[:2_000])
+    loaded = HNSWIndex.from_bytes(part.to_bytes(), **part.state_numbers())
+    loaded.add(keys[2_000:])
+    # faiss draws the levels of new nodes from a generator that its files do not keep
+    assert loaded.to_bytes() == whole.to_bytes()
+
+
+def test_keys_are_added_on_one_thread_whatever_the_searches_use(monkeypatch):
+    monkeypatch.setenv("NNPOLICY_THREADS", "2")
+    index = HNSWIndex(20)
+    index.add(manifold_keys(500, seed=4))
+    assert faiss.omp_get_max_threads() == 1
+    index.search(manifold_keys(50, seed=5))
+    threads.apply(1)
+
+
+def test_the_automatic_switch_to_a_graph_measures_it_and_survives_a_save():
+    keys = manifold_keys(12_000, seed=6)
+    live = AutoIndex(20, switch_at=2_000, growth=2.0, approximate="hnsw")
+    live.add(keys[:1_000])
+    assert live.describe()["backend"] == "exact"
+    live.add(keys[1_000:3_000])
+    described = live.describe()
+    assert described["backend"] == "hnsw" and described["recall"] >= 0.95
+    assert described["measured_on"] == 3_000
+    live.add(keys[3_000:])  # past twice the measured size: measured again, not rebuilt
+    assert live.describe()["measured_on"] == 12_000
+    live.remove_first(500)
+    numbers, data = live.state()
+    assert numbers["backend"] == "hnsw" and numbers["removed"] == 500
+    restored = AutoIndex(20, approximate="hnsw")
+    restored.restore(numbers, data, keys[500:])
+    queries = keys[::37] + 0.01
+    np.testing.assert_array_equal(live.search(queries)[1], restored.search(queries)[1])
+    with pytest.raises(ValueError, match="keys"):
+        AutoIndex(20, approximate="hnsw").restore(numbers, data, keys[:11_500] + 1.0)
+    with pytest.raises(ValueError, match="kind 'hnsw', not 'ivf'"):
+        AutoIndex(20).restore(numbers, data, keys[500:])
+
+
+def test_make_index_hnsw_is_a_graph_from_the_first_key():
+    index = make_index("hnsw", 4)
+    index.add(np.eye(4))
+    assert index.describe()["backend"] == "hnsw"
+    assert index.search(np.eye(4))[1].tolist() == [0, 1, 2, 3]
