@@ -708,7 +708,11 @@ def cmd_probe(args: argparse.Namespace) -> None:
     if args.suite is not None:
         cmd_probe_suite(args, out)
         return
-    if args.rebuild:
+    if args.export is not None:
+        from nnpolicy.probe.run import export_probe
+
+        path = export_probe(out, _folder(args.export, "--export"))
+    elif args.rebuild:
         path = write_card(out)
     elif not args.env:
         raise NNPolicyError(
@@ -751,7 +755,13 @@ def cmd_probe_suite(args: argparse.Namespace, out: Path) -> None:
         raise NNPolicyError(
             f"--suite sets each task and its success itself; leave out {', '.join(given)}"
         )
-    if args.rebuild:
+    if args.export is not None:
+        from nnpolicy.probe.suite import export_suite
+
+        target = _folder(args.export, "--export")
+        path = export_suite(tasks, out, target)
+        out = target  # the table below is the exported one
+    elif args.rebuild:
         for task in tasks:
             write_card(out / task.folder)
         path = write_suite(tasks, out)
@@ -862,6 +872,12 @@ def _add_probe_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         action="store_true",
         help="only write the card of --out again (with --suite: every card and the table), "
         "from its files",
+    )
+    probe.add_argument(
+        "--export",
+        metavar="DIR",
+        help="copy the finished probe's plain results (no checkpoints) here, with its card "
+        "(with --suite: every task's, and the table), for committing; --rebuild redraws it",
     )
     probe.set_defaults(func=cmd_probe)
 

@@ -119,6 +119,36 @@ def test_card_rebuilds_from_the_folder_alone(point_probe, tmp_path):
     assert main(["probe", "--out", str(copy), "--rebuild"]) == 0
 
 
+def test_an_exported_probe_holds_no_checkpoint_and_redraws_the_same_card(point_probe, tmp_path):
+    exported = tmp_path / "exported"
+    assert main(["probe", "--out", str(point_probe), "--export", str(exported)]) == 0
+    assert not list(exported.rglob("checkpoint")) and not list(exported.rglob("*.npz"))
+    assert (exported / "card.json").read_text() == (point_probe / "card.json").read_text()
+    for name in ("card.json", "card.md"):
+        (exported / name).unlink()
+    assert main(["probe", "--out", str(exported), "--rebuild"]) == 0
+    assert (exported / "card.md").read_text() == (point_probe / "card.md").read_text()
+    assert main(["probe", "--out", str(point_probe), "--export", str(exported)]) == 0  # again
+
+
+def test_an_unfinished_probe_or_a_target_of_other_settings_is_not_exported(
+    point_probe, tmp_path, capsys
+):
+    unfinished = tmp_path / "unfinished"
+    shutil.copytree(point_probe, unfinished)
+    (unfinished / "runs/nn2/seed1/sticky.json").unlink()
+    assert main(["probe", "--out", str(unfinished), "--export", str(tmp_path / "e")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "unfinished parts (runs/nn2/seed1)" in err
+    assert not (tmp_path / "e").exists()
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    assert main(["probe", "--out", str(point_probe), "--export", str(other)]) == 2
+    assert "already holds files" in capsys.readouterr().err
+    assert (other / "notes.txt").read_text() == "mine"
+
+
 def test_a_stopped_probe_resumes_what_is_missing(point_probe, tmp_path):
     copy = tmp_path / "copy"
     shutil.copytree(point_probe, copy)

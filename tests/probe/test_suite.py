@@ -133,3 +133,15 @@ def test_cli_rebuilds_a_suite_it_did_not_run(suite, tmp_path, capsys, monkeypatc
     assert main(["probe", "--suite", "tiny", "--out", str(copy), "--rebuild"]) == 0
     assert "table:" in capsys.readouterr().out
     assert (copy / "suite.md").read_text() == path.read_text()
+
+
+def test_cli_exports_a_suite_without_checkpoints(suite, tmp_path, capsys, monkeypatch):
+    tasks, out, path = suite
+    monkeypatch.setitem(SUITES, "tiny", tasks)
+    exported = tmp_path / "exported"
+    assert main(["probe", "--suite", "tiny", "--out", str(out), "--export", str(exported)]) == 0
+    assert str(exported / "suite.md") in capsys.readouterr().out.replace("\n", "")
+    assert (exported / "suite.md").read_text() == path.read_text()
+    assert not list(exported.rglob("checkpoint"))
+    assert main(["probe", "--suite", "tiny", "--out", str(exported), "--rebuild"]) == 0
+    assert (exported / "suite.json").read_text() == (out / "suite.json").read_text()

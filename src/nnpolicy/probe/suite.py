@@ -149,6 +149,17 @@ def probe_suite(
     return write_suite(tasks, out)
 
 
+def export_suite(tasks: tuple[SuiteTask, ...], out: Path, target: Path) -> Path:
+    """Export every task's finished probe (``nnpolicy.probe.run.export_probe``) from ``out`` to
+    ``target``, then write the suite's table there; the table's path.
+    """
+    from nnpolicy.probe.run import export_probe
+
+    for task in tasks:
+        export_probe(out / task.folder, target / task.folder)
+    return write_suite(tasks, target)
+
+
 def suite_data(tasks: tuple[SuiteTask, ...], out: Path) -> dict[str, Any]:
     """The suite's table as plain data, from the task folders' files alone."""
     from nnpolicy.probe.card import card_data
