@@ -235,6 +235,7 @@ def test_dm_control_task_flattened_and_probed(tmp_path, capsys):
 
 
 @pytest.mark.skipif(not HAS_SB3, reason="needs nnpolicy[baselines]")
+@pytest.mark.filterwarnings("error:You have specified a mini-batch size")  # none dropped
 def test_ppo_reference_at_the_same_budget(tmp_path):
     out = tmp_path / "ppo"
     probe(

@@ -38,6 +38,18 @@ def require_baselines() -> Any:
     return stable_baselines3
 
 
+def minibatch(rollout: int, largest: int) -> int:
+    """The largest minibatch up to ``largest`` that splits ``rollout`` steps evenly.
+
+    Stable-Baselines3 drops (and warns of) the remainder of a rollout that the minibatch does
+    not divide; 2,048 steps in batches of 512, the usual case, stay as they are.
+    """
+    parts = -(-rollout // largest)
+    while rollout % parts:
+        parts += 1
+    return rollout // parts
+
+
 def train_ppo(
     env_id: str,
     env_kwargs: dict[str, Any],
@@ -59,7 +71,9 @@ def train_ppo(
     # Sixteen environments a rollout and minibatches of 512 make PPO several times faster per
     # step on one core than one environment and minibatches of 64, at 2,048 steps a rollout.
     envs = max(1, min(PPO_ENVS, steps // 1024))
-    rollout = min(2048, steps) // envs * envs
+    per_env = min(2048, steps) // envs
+    per_env = per_env // 64 * 64 or per_env  # a rollout of whole 64s: minibatches that divide it
+    rollout = per_env * envs
     model = sb3.PPO(
         "MlpPolicy",
         make_vec_env(lambda: make_env(env_id, env_kwargs), n_envs=envs, seed=seed),
@@ -67,7 +81,7 @@ def train_ppo(
         device="cpu",
         verbose=0,
         n_steps=rollout // envs,
-        batch_size=min(PPO_BATCH if envs > 1 else 64, rollout),
+        batch_size=minibatch(rollout, PPO_BATCH if envs > 1 else 64),
     )
     model.learn(total_timesteps=steps)
     returns, norms, successes = [], [], []
