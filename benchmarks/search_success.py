@@ -1,0 +1,93 @@
+"""Does the search backend change what a trained NN-2 achieves? The same saved policies, the same
+evaluation episodes, searched with their own index, with each other backend over the same keys,
+and exactly.
+
+Usage: python benchmarks/search_success.py RUN [RUN ...] [--kinds hnsw,ivf,exact] [--json]
+
+Each RUN is a run folder (``nnpolicy train`` or ``nnpolicy reproduce``'s) whose checkpoint holds
+a trained policy, one per seed, for example the full reproduction's Half-Cheetah NN-2 runs:
+``OUT/runs/fig2/SparseHalfCheetah/nn2/seed*``. For each run and each backend it rebuilds the
+index over the buffer's keys, times that, and evaluates the policy on the episodes its config
+evaluates (``policy.evaluate``, the same starts whatever the backend). Prints, per backend, the
+success of each run, their mean with a 95% bootstrap interval over runs, the difference from
+exact search paired by run, with its interval, and the seconds spent (building and
+evaluating).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import nnpolicy  # noqa: F401  registers the tasks
+from nnpolicy import threads
+from nnpolicy.analysis.stats import mean_ci
+from nnpolicy.experiments.run_folder import CHECKPOINT
+from nnpolicy.index import INDEX_KINDS, make_index
+from nnpolicy.policies import NNPolicy
+
+
+def evaluate_with(policy: NNPolicy, kind: str | None) -> dict[str, Any]:
+    """Evaluate ``policy`` with a fresh ``kind`` index over its keys (None: the one it has)."""
+    started = time.perf_counter()
+    if kind is not None:
+        policy.index = make_index(kind, policy.key_size)
+        policy.rebuild_index()
+    built = time.perf_counter()
+    result = policy.evaluate(policy.config.eval_episodes)
+    return {
+        "index": policy.index.describe(),
+        "success_rate": result.success_rate,
+        "return_mean": result.return_mean,
+        "build_s": built - started,
+        "evaluate_s": time.perf_counter() - built,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument("runs", nargs="+", type=Path, help="run folders holding a checkpoint")
+    parser.add_argument("--kinds", default="hnsw,ivf,exact", help="backends beside the own one")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    kinds = args.kinds.split(",")
+    unknown = [kind for kind in kinds if kind not in INDEX_KINDS]
+    if unknown or "exact" not in kinds:
+        parser.error(f"--kinds takes {', '.join(INDEX_KINDS)} and must include exact")
+    with threads.running():
+        per_run: list[dict[str, Any]] = []
+        for run in args.runs:
+            policy = NNPolicy.load(run / CHECKPOINT)
+            row = {"run": str(run), "keys": len(policy.index), "own": evaluate_with(policy, None)}
+            for kind in kinds:
+                row[kind] = evaluate_with(policy, kind)
+            per_run.append(row)
+    summary: dict[str, Any] = {}
+    for kind in ["own", *kinds]:
+        values = [row[kind]["success_rate"] for row in per_run]
+        differences = [row[kind]["success_rate"] - row["exact"]["success_rate"] for row in per_run]
+        summary[kind] = {
+            "success_rate": mean_ci(values),
+            "minus_exact": mean_ci(differences),
+            "seconds": sum(row[kind]["build_s"] + row[kind]["evaluate_s"] for row in per_run),
+        }
+    out = {"runs": per_run, "summary": summary}
+    if args.json:
+        print(json.dumps(out))
+        return
+    for kind, numbers in summary.items():
+        mean, low, high = numbers["success_rate"]
+        diff, dlow, dhigh = numbers["minus_exact"]
+        print(
+            f"{kind:6s} success {mean:.3f} [{low:.3f}, {high:.3f}]  minus exact {diff:+.3f} "
+            f"[{dlow:+.3f}, {dhigh:+.3f}]  {numbers['seconds']:.0f} s"
+        )
+
+
+if __name__ == "__main__":
+    main()
