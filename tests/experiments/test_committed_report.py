@@ -75,3 +75,23 @@ def test_the_committed_paper_report_rebuilds_byte_for_byte(tmp_path):
     clone = clone_of(PAPER, tmp_path / "paper", "docs/results/paper")
     assert main(["report", str(clone), "--no-frames"]) == 0
     assert (clone / "summary.json").read_bytes() == committed
+
+
+def test_the_committed_probe_suite_rebuilds_byte_for_byte(tmp_path):
+    from nnpolicy.probe.suite import SUITES
+
+    probes = ROOT / "docs" / "results" / "probe"
+    clone = clone_of(probes, tmp_path / "probe", "docs/results/probe")
+    names = ["suite.json", "suite.md"]
+    names += [
+        f"{task.folder}/{name}"
+        for task in SUITES["benchmarks"]
+        for name in ("card.json", "card.md")
+    ]
+    committed = {name: (probes / name).read_bytes() for name in names}
+    for name in names:
+        (clone / name).unlink()
+    assert main(["probe", "--suite", "benchmarks", "--out", str(clone), "--rebuild"]) == 0
+    for name in names:
+        assert (clone / name).read_bytes() == committed[name], name
+    assert not list(clone.rglob("checkpoint"))
