@@ -841,7 +841,7 @@ def _add_probe_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         default=10,
         metavar="N",
         help="iterations the budget is split into, each followed by an evaluation; each "
-        "explores budget // (iterations x horizon) episodes",
+        "explores within budget // iterations environment steps",
     )
     probe.add_argument(
         "--eval-episodes",

@@ -82,7 +82,13 @@ def test_card_numbers_are_the_run_files(point_probe):
         json.loads((point_probe / f"runs/random/seed{s}/random.json").read_text()) for s in range(2)
     ]
     won = np.concatenate([np.array(r["returns"]) >= 1.0 for r in randoms])
-    assert card["random"]["episodes"] == len(won) == 2 * 4 * 50
+    # 1,500 steps an iteration: at least 50 episodes of at most 30 steps, more as some end early
+    counts = [n for r in randoms for n in r["episodes_per_iteration"]]
+    assert card["random"]["episodes"] == len(won) == sum(counts) and min(counts) >= 50
+    for r in randoms:
+        ends = np.cumsum(r["episodes_per_iteration"])
+        used = np.diff(np.concatenate([[0], np.cumsum(r["lengths"])[ends - 1]]))
+        assert np.all((used > 1500 - 30) & (used <= 1500))
     assert card["random"]["successes"] == won.sum()
     ci = binomtest(int(won.sum()), len(won)).proportion_ci(method="exact")
     assert card["random"]["chance_low"] == pytest.approx(ci.low)
@@ -98,12 +104,13 @@ def test_random_exploration_is_the_nn_runs_until_their_first_success(point_probe
     for seed in range(2):
         data = json.loads((point_probe / f"runs/random/seed{seed}/random.json").read_text())
         first = int(np.argmax(np.array(data["returns"]) >= 1.0))
-        iteration = first // data["train_episodes"]
+        ends = np.cumsum(data["episodes_per_iteration"])
+        iteration = int(np.searchsorted(ends, first, side="right"))
         for kind in ("nn1", "nn2"):
             r = rows(point_probe / f"runs/{kind}/seed{seed}")
             hit = next(i for i, row in enumerate(r) if row["train_success_rate"] > 0)
             assert hit == iteration
-            before = sum(data["lengths"][: iteration * data["train_episodes"]])
+            before = sum(data["lengths"][: ends[iteration - 1] if iteration else 0])
             if iteration > 0:
                 assert r[iteration - 1]["env_steps"] == before
 
@@ -301,3 +308,29 @@ def test_a_dm_control_id_without_the_extra_names_it(monkeypatch, tmp_path, capsy
     )
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "nnpolicy[dmc]" in err
+
+
+def test_a_task_whose_episodes_end_early_still_gets_the_budget_of_experience(tmp_path):
+    out = tmp_path / "pendulum"
+    probe(
+        "InvertedPendulum-v5",
+        out,
+        threshold=950.0,
+        budget=6000,
+        seeds=1,
+        iterations=2,
+        eval_episodes=2,
+        sticky_episodes=2,
+        ppo=False,
+        workers=1,
+    )
+    assert read_settings(out).train_steps == 3000
+    random = json.loads((out / "runs/random/seed0/random.json").read_text())
+    # within 3,000 steps an iteration, and more than 3,000 minus one 1,000-step horizon
+    assert 4000 < sum(random["lengths"]) <= 6000 and len(random["lengths"]) > 100
+    assert sum(random["episodes_per_iteration"]) == len(random["lengths"])
+    for kind in ("nn1", "nn2"):  # exploration-bound: each explored as random exploration did
+        assert rows(out / f"runs/{kind}/seed0")[-1]["env_steps"] == sum(random["lengths"])
+    card = json.loads((out / "card.json").read_text())
+    assert card["verdict"] == VERDICTS[0] and card["random"]["episodes"] == len(random["lengths"])
+    assert "within 3,000 steps each" in (out / "card.md").read_text()

@@ -48,6 +48,13 @@ class NNConfig:
     """top-k: how many episodes the buffer keeps (its best)."""
     train_episodes: int = 100
     """Training episodes (noise on, buffer updated) in one iteration."""
+    train_steps: int | None = None
+    """Unset (None): an iteration explores ``train_episodes`` episodes (the paper). A number
+    makes it a budget of experience instead (``train_episodes`` is then unused): an iteration
+    explores batches of up to ``batch_episodes`` episodes, each batch only as many as would fit
+    in the steps left were each to run its full horizon, until not one would. It uses at most
+    this many environment steps, and more than this many minus one horizon, so tasks whose
+    episodes end early get as much experience as any other. It must be at least one horizon."""
     eval_episodes: int = 100
     """Evaluation episodes (noise off, buffer frozen) after each iteration's training."""
     noise: str = "ou"
@@ -206,6 +213,7 @@ CONFIG_FIELDS: dict[str, Field] = {
     "threshold_rule": Field("str", choices=THRESHOLD_RULES),
     "threshold_k": Field("int", minimum=1, maximum=BIG),
     "train_episodes": COUNT,
+    "train_steps": Field("int", minimum=1, maximum=BIG, optional=True),
     "eval_episodes": COUNT,
     "noise": Field("str", choices=NOISE_KINDS),
     "noise_sigma": Field("float", minimum=0.0, maximum=1e3),

@@ -1,6 +1,7 @@
 """The paper's training protocol, apart from any one policy: iterations of collect, then evaluate.
 
-One iteration runs ``train_episodes`` training episodes (exploration noise on; the successful
+One iteration runs ``train_episodes`` training episodes, or batches of them until ``train_steps``
+environment steps are used (exploration noise on; the successful
 ones, return >= tau, or the rising bar of ``threshold_rule`` top-k, or with ``success`` info those
 whose ``info["is_success"]`` held, enter the buffer after each batch), then ``eval_episodes``
 evaluation
@@ -21,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 from nnpolicy import threads
+from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies.archive import Returning, return_draw
 from nnpolicy.policies.noise import episode_noise
 from nnpolicy.rollout.episodes import (
@@ -98,6 +100,8 @@ def run_episodes(
     explore: bool,
     envs: list[gym.Env[np.ndarray, np.ndarray]] | None = None,
     on_episodes: Callable[[int], None] | None = None,
+    until_steps: int | None = None,
+    width: int | None = None,
 ) -> list[Episode]:
     """Run ``count`` episodes in batches; when exploring, grow the buffer after each batch.
 
@@ -105,9 +109,16 @@ def run_episodes(
     evaluation episodes, which leave the buffer alone, up to ``EVALUATION_WIDTH`` at a time
     (an episode's result does not depend on its batch, and wider batches query the index less
     often). ``on_episodes`` is told how many episodes each finished batch held.
+
+    ``until_steps``: a budget of environment steps for these episodes: a batch holds only as
+    many episodes as would fit in what is left were each to run its full horizon, and none is
+    started once not one would (or at ``count`` episodes). ``width``: the batch size, instead of
+    the phase's.
     """
     episodes: list[Episode] = []
-    width = policy.config.batch_episodes if explore else max(1, min(count, EVALUATION_WIDTH))
+    if width is None:
+        width = policy.config.batch_episodes if explore else max(1, min(count, EVALUATION_WIDTH))
+    used = 0
     if envs is not None:
         width = min(width, len(envs))
     noises = noise_fn(policy, explore)
@@ -121,8 +132,16 @@ def run_episodes(
         if envs is not None
         else policy._simulator(width)
     )
-    for first in range(0, count, width):
-        numbers = range(first, min(first + width, count))
+    longest = policy.horizon * c.action_repeat  # the environment steps of a full episode
+    first = 0
+    while first < count:
+        size = min(width, count - first)
+        if until_steps is not None:
+            size = min(size, (until_steps - used) // longest)  # only episodes that surely fit
+            if size <= 0:
+                break
+        numbers = range(first, first + size)
+        first += size
         retriever = policy if len(policy.index) > 0 else None
         alone = empty_noise and retriever is None
         plans = [
@@ -170,6 +189,7 @@ def run_episodes(
         episodes.extend(batch)
         if on_episodes is not None:
             on_episodes(len(batch))
+        used += steps
     return episodes
 
 
@@ -185,13 +205,25 @@ def learn(
     ``on_episodes`` the size of every finished batch of episodes.
     """
     check_value(iterations, COUNT, "iterations")
+    c = policy.config
+    longest = policy.horizon * c.action_repeat
+    if c.train_steps is not None and c.train_steps < longest:
+        raise NNPolicyError(
+            f"train_steps {c.train_steps:,} is less than one episode of {policy.env_id} "
+            f"({longest:,} steps); give train_steps {longest:,} or more"
+        )
     with threads.running():  # counted among the runs that share the cores
-        c = policy.config
         for _ in range(int(iterations)):
             started = time.perf_counter()
             iteration = policy.iterations_done
             train = run_episodes(
-                policy, c.train_episodes, TRAIN, iteration, explore=True, on_episodes=on_episodes
+                policy,
+                c.train_episodes if c.train_steps is None else c.train_steps,
+                TRAIN,
+                iteration,
+                explore=True,
+                on_episodes=on_episodes,
+                until_steps=c.train_steps,
             )
             evaluation = run_episodes(
                 policy, c.eval_episodes, EVALUATE, iteration, explore=False, on_episodes=on_episodes

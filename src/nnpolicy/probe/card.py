@@ -192,16 +192,28 @@ def _random_part(folder: Path, settings: ProbeSettings) -> dict[str, Any]:
             won = _succeeded(settings, data["returns"], data["is_success"])
             lengths = np.asarray(data["lengths"], dtype=np.int64)
             walls = np.asarray(data["iteration_wall_time_s"], dtype=np.float64)
+            # written before train_steps: train_episodes episodes in every iteration
+            counts = np.asarray(
+                data.get("episodes_per_iteration")
+                or [settings.train_episodes] * settings.iterations,
+                dtype=np.int64,
+            )
         except (KeyError, TypeError, ValueError):
             raise NNPolicyError(f"{path} lacks its episodes; the file is damaged") from None
-        if len(won) != len(lengths) or len(won) != settings.iterations * settings.train_episodes:
+        if (
+            len(won) != len(lengths)
+            or len(counts) != settings.iterations
+            or len(walls) != settings.iterations
+            or len(won) != int(counts.sum())
+        ):
             raise NNPolicyError(f"{path} holds {len(won)} episodes, not the probe's; damaged")
         successes += int(won.sum())
         episodes += len(won)
         if won.any():
             first = int(np.argmax(won))
             steps_to_first.append(float(lengths[: first + 1].sum()))
-            wall_to_first.append(float(walls[: first // settings.train_episodes + 1].sum()))
+            iteration = int(np.searchsorted(np.cumsum(counts), first, side="right"))
+            wall_to_first.append(float(walls[: iteration + 1].sum()))
         else:
             steps_to_first.append(None)
             wall_to_first.append(None)
@@ -341,14 +353,20 @@ def verdict_line(card: dict[str, Any]) -> str:
 def card_markdown(card: dict[str, Any]) -> str:
     """The card as a markdown page."""
     s, r = card["settings"], card["random"]
+    if s.get("train_steps") is None:  # a probe written before train_steps
+        exploring = f"{s['train_episodes']} exploring episodes of at most {s['horizon']:,} steps"
+    else:
+        exploring = (
+            f"exploring episodes of at most {s['horizon']:,} steps, within "
+            f"{s['train_steps']:,} steps each"
+        )
     lines = [
         f"# Difficulty card: {s['env_id']}",
         "",
         f"**Verdict: {verdict_line(card)}**",
         "",
         f"Success: {_success_text(s)}. Budget: {s['budget']:,} environment steps of experience "
-        f"per seed and method ({s['iterations']} iterations of {s['train_episodes']} exploring "
-        f"episodes of at most {s['horizon']:,} steps), {s['seeds']} seeds; "
+        f"per seed and method ({s['iterations']} iterations of {exploring}), {s['seeds']} seeds; "
         f"{s['eval_episodes']} evaluation episodes after each iteration. Intervals: 95%, over "
         "seeds.",
         "",

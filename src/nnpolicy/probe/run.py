@@ -42,12 +42,14 @@ KINDS = ("random", "nn1", "nn2", "ppo")
 
 @dataclass(frozen=True)
 class ProbeSettings:
-    """What a probe runs. ``horizon`` and ``train_episodes`` follow from the others.
+    """What a probe runs; ``horizon``, ``train_episodes`` and ``train_steps`` follow from the rest.
 
-    Each seed's NN-1, NN-2 and random exploration get ``iterations`` iterations of
-    ``train_episodes`` exploring episodes, ``train_episodes = budget // (iterations * horizon)``:
-    at most ``budget`` environment steps of experience each (exactly that where no episode ends
-    before its horizon). PPO trains for ``budget`` steps.
+    Each seed's NN-1, NN-2 and random exploration get ``iterations`` iterations, each of whole
+    batches of exploring episodes until ``train_steps = budget // iterations`` environment steps
+    are used (``NNConfig.train_steps``): about ``budget`` steps of experience each, whatever the
+    episodes' length. PPO trains for ``budget`` steps. A probe written before ``train_steps``
+    (none in its file) explored ``train_episodes = budget // (iterations * horizon)`` episodes an
+    iteration instead: at most ``budget`` steps, far fewer where episodes end early.
     """
 
     env_id: str
@@ -69,6 +71,7 @@ class ProbeSettings:
     """Environment steps of the longest episode."""
     train_episodes: int
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    train_steps: int | None = None
 
     def config(self, seed: int) -> NNConfig:
         """The NN config of one seed (the paper's defaults otherwise)."""
@@ -76,6 +79,7 @@ class ProbeSettings:
             threshold=1.0 if self.threshold is None else self.threshold,
             success=self.success,
             train_episodes=self.train_episodes,
+            train_steps=self.train_steps,
             eval_episodes=self.eval_episodes,
             seed=seed,
         )
@@ -107,6 +111,7 @@ SETTINGS_FIELDS = {
     "horizon": POSITIVE,
     "train_episodes": POSITIVE,
     "env_kwargs": Field("dict"),
+    "train_steps": Field("int", minimum=1, maximum=BIG, optional=True),
 }
 COMPARED = (
     "env_id",
@@ -119,6 +124,7 @@ COMPARED = (
     "horizon",
     "train_episodes",
     "env_kwargs",
+    "train_steps",
 )
 """The settings a probe folder's runs depend on: a later probe of the folder must agree on
 them (it may ask for more or fewer seeds, and for PPO or not)."""
@@ -212,6 +218,7 @@ def plan_probe(
         horizon=steps,
         train_episodes=per_iteration // steps,
         env_kwargs=kwargs,
+        train_steps=per_iteration,
     )
 
 
@@ -294,15 +301,25 @@ def run_random(settings: ProbeSettings, seed: int, folder: Path) -> None:
     from nnpolicy.policies import NN1
     from nnpolicy.rollout.episodes import TRAIN
 
-    policy = NN1(settings.env_id, settings.config(seed), env_kwargs=settings.env_kwargs)
+    config = settings.config(seed)
+    policy = NN1(settings.env_id, config, env_kwargs=settings.env_kwargs)
     returns: list[float] = []
     lengths: list[int] = []
     reached: list[bool] = []
     walls: list[float] = []
+    counts: list[int] = []
     for iteration in range(settings.iterations):
         started = time.perf_counter()
-        episodes = policy.run_episodes(settings.train_episodes, TRAIN, iteration, explore=False)
+        episodes = policy.run_episodes(
+            settings.train_episodes if settings.train_steps is None else settings.train_steps,
+            TRAIN,
+            iteration,
+            explore=False,
+            until_steps=settings.train_steps,
+            width=config.batch_episodes,  # batches as the NN runs explore them
+        )
         walls.append(time.perf_counter() - started)
+        counts.append(len(episodes))
         returns += [e.total_return for e in episodes]
         lengths += [len(e.actions) for e in episodes]
         reached += [e.reached_success for e in episodes]
@@ -313,6 +330,7 @@ def run_random(settings: ProbeSettings, seed: int, folder: Path) -> None:
             "seed": seed,
             "iterations": settings.iterations,
             "train_episodes": settings.train_episodes,
+            "episodes_per_iteration": counts,
             "returns": returns,
             "lengths": lengths,
             "is_success": reached,
