@@ -8,6 +8,7 @@ hooks:
 exclude_docs: |
   /results/paper/runs/
   /results/ablations/runs/
+  /results/probe/*/runs/
 theme:
   name: material
   features:
@@ -26,6 +27,7 @@ nav:
   - The full report: results/paper/report.md
   - The ablation study: results/ablations/ablations.md
   - Exploration before learning: results/exploration.md
+  - Difficulty cards of benchmark tasks: results/probe/suite.md
   - Published returns of parametric agents: results/probe/published-returns.md
   - Speed: speed.md
   - API:

@@ -1,17 +1,10 @@
 import faiss
 import numpy as np
 import pytest
+from manifold import manifold_keys
 
 from nnpolicy import threads
 from nnpolicy.index import AutoIndex, BruteForceIndex, HNSWIndex, make_index, measured_recall
-
-
-def manifold_keys(count, dim=20, seed=0):
-    rng = np.random.default_rng(seed)
-    basis = rng.standard_normal((3, dim))
-    return np.tanh(rng.standard_normal((count, 3))) @ basis + 0.01 * rng.standard_normal(
-        (count, dim)
-    )
 
 
 def test_the_graph_finds_the_exact_neighbour_on_data_near_a_low_dimensional_set():
