@@ -3,6 +3,7 @@ evaluation episodes, searched with their own index, with each other backend over
 and exactly.
 
 Usage: python benchmarks/search_success.py RUN [RUN ...] [--kinds hnsw,ivf,exact] [--json]
+       [--save FILE]
 
 Each RUN is a run folder (``nnpolicy train`` or ``nnpolicy reproduce``'s) whose checkpoint holds
 a trained policy, one per seed, for example the full reproduction's Half-Cheetah NN-2 runs:
@@ -11,7 +12,7 @@ index over the buffer's keys, times that, and evaluates the policy on the episod
 evaluates (``policy.evaluate``, the same starts whatever the backend). Prints, per backend, the
 success of each run, their mean with a 95% bootstrap interval over runs, the difference from
 exact search paired by run, with its interval, and the seconds spent (building and
-evaluating).
+evaluating). ``--save FILE`` writes each run's numbers there as soon as they are measured.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ def main() -> None:
     parser.add_argument("runs", nargs="+", type=Path, help="run folders holding a checkpoint")
     parser.add_argument("--kinds", default="hnsw,ivf,exact", help="backends beside the own one")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--save", type=Path, help="write each run's numbers here as it ends")
     args = parser.parse_args()
     kinds = args.kinds.split(",")
     unknown = [kind for kind in kinds if kind not in INDEX_KINDS]
@@ -67,6 +69,8 @@ def main() -> None:
             for kind in kinds:
                 row[kind] = evaluate_with(policy, kind)
             per_run.append(row)
+            if args.save is not None:
+                args.save.write_text(json.dumps({"runs": per_run}) + "\n")
     summary: dict[str, Any] = {}
     for kind in ["own", *kinds]:
         values = [row[kind]["success_rate"] for row in per_run]
