@@ -48,6 +48,22 @@ def evaluate_with(policy: NNPolicy, kind: str | None) -> dict[str, Any]:
     }
 
 
+def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]:
+    """Per backend: mean success over runs, its difference from exact paired by run (each
+    with a 95% bootstrap interval over runs), and the seconds spent.
+    """
+    summary: dict[str, Any] = {}
+    for kind in ["own", *kinds]:
+        values = [row[kind]["success_rate"] for row in per_run]
+        differences = [row[kind]["success_rate"] - row["exact"]["success_rate"] for row in per_run]
+        summary[kind] = {
+            "success_rate": mean_ci(values),
+            "minus_exact": mean_ci(differences),
+            "seconds": sum(row[kind]["build_s"] + row[kind]["evaluate_s"] for row in per_run),
+        }
+    return summary
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
@@ -71,15 +87,7 @@ def main() -> None:
             per_run.append(row)
             if args.save is not None:
                 args.save.write_text(json.dumps({"runs": per_run}) + "\n")
-    summary: dict[str, Any] = {}
-    for kind in ["own", *kinds]:
-        values = [row[kind]["success_rate"] for row in per_run]
-        differences = [row[kind]["success_rate"] - row["exact"]["success_rate"] for row in per_run]
-        summary[kind] = {
-            "success_rate": mean_ci(values),
-            "minus_exact": mean_ci(differences),
-            "seconds": sum(row[kind]["build_s"] + row[kind]["evaluate_s"] for row in per_run),
-        }
+    summary = summarise(per_run, kinds)
     out = {"runs": per_run, "summary": summary}
     if args.json:
         print(json.dumps(out))
