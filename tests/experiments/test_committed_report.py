@@ -1,5 +1,6 @@
 """A committed, exported sweep rebuilds its summary.json byte for byte from its files alone."""
 
+import json
 import shutil
 import subprocess
 import sys
@@ -77,21 +78,37 @@ def test_the_committed_paper_report_rebuilds_byte_for_byte(tmp_path):
     assert (clone / "summary.json").read_bytes() == committed
 
 
-def test_the_committed_probe_suite_rebuilds_byte_for_byte(tmp_path):
+def same_numbers(new, old, where=""):
+    """Equal JSON, floats to 1e-9 relative: the exact binomial interval's root finding differs
+    in its last digits between SciPy versions."""
+    if isinstance(old, dict):
+        assert isinstance(new, dict) and new.keys() == old.keys(), where
+        for key in old:
+            same_numbers(new[key], old[key], f"{where}/{key}")
+    elif isinstance(old, list):
+        assert isinstance(new, list) and len(new) == len(old), where
+        for number, (a, b) in enumerate(zip(new, old, strict=True)):
+            same_numbers(a, b, f"{where}[{number}]")
+    elif isinstance(old, float):
+        assert new == pytest.approx(old, rel=1e-9, abs=1e-12), where
+    else:
+        assert new == old, where
+
+
+def test_the_committed_probe_suite_rebuilds_from_its_files(tmp_path):
     from nnpolicy.probe.suite import SUITES
 
     probes = ROOT / "docs" / "results" / "probe"
     clone = clone_of(probes, tmp_path / "probe", "docs/results/probe")
-    names = ["suite.json", "suite.md"]
-    names += [
-        f"{task.folder}/{name}"
-        for task in SUITES["benchmarks"]
-        for name in ("card.json", "card.md")
-    ]
-    committed = {name: (probes / name).read_bytes() for name in names}
-    for name in names:
+    folders = [task.folder for task in SUITES["benchmarks"]]
+    pages = ["suite.md", "suite.json", *(f"{folder}/card.md" for folder in folders)]
+    cards = [f"{folder}/card.json" for folder in folders]
+    committed = {name: (probes / name).read_bytes() for name in pages + cards}
+    for name in pages + cards:
         (clone / name).unlink()
     assert main(["probe", "--suite", "benchmarks", "--out", str(clone), "--rebuild"]) == 0
-    for name in names:
+    for name in pages:  # byte for byte
         assert (clone / name).read_bytes() == committed[name], name
+    for name in cards:
+        same_numbers(json.loads((clone / name).read_text()), json.loads(committed[name]), name)
     assert not list(clone.rglob("checkpoint"))
