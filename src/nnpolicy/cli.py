@@ -451,7 +451,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--seeds", type=int, default=None, help="seeds per setting (default 5, or 2 with --quick)"
     )
     reproduce.add_argument(
-        "--only", default="fig2,fig3,fig4,table1", help="comma-separated experiments"
+        "--only",
+        default="fig2,fig3,fig4,table1",
+        help="comma-separated experiments: the paper's fig2, fig3, fig4, table1, and beyond "
+        "(options that go past the paper, each beside the paper's variant)",
     )
     reproduce.add_argument(
         "--scale", default=None, help="JSON file with a custom sweep size (fields of Scale)"

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from nnpolicy.analysis.report import rebuild, write_report
 from nnpolicy.experiments.reproduce import export_runs, run_sweep
-from nnpolicy.experiments.suite import EXPERIMENTS, RunRequest, Scale
+from nnpolicy.experiments.suite import PAPER_EXPERIMENTS, RunRequest, Scale
 
 __all__ = ["export", "rebuild", "reproduce"]
 
@@ -22,7 +22,7 @@ def reproduce(
     *,
     quick: bool = False,
     seeds: int | None = None,
-    only: tuple[str, ...] = EXPERIMENTS,
+    only: tuple[str, ...] = PAPER_EXPERIMENTS,
     workers: int = 2,
     backend: str = "local",
     ray_address: str | None = None,

@@ -174,6 +174,24 @@ def test_empty_buffer_noise_explores_with_the_noise_alone_and_evaluation_is_unch
         np.testing.assert_array_equal(one.actions, other.actions)
 
 
+def test_empty_buffer_ou_dt_sets_the_time_step_only_while_the_buffer_is_empty():
+    apart = NN1(CAR, NNConfig(empty_buffer="noise", empty_buffer_sigma=1.0, empty_buffer_ou_dt=1.0))
+    shared = NN1(CAR, NNConfig(empty_buffer="noise", empty_buffer_sigma=1.0, ou_dt=1.0))
+    default = NN1(CAR, NNConfig())
+    rng = np.random.default_rng
+    # while empty: the process of dt 1; once something is stored: the paper's dt 0.01
+    np.testing.assert_array_equal(
+        noise_fn(apart, True, empty=True)(rng(5), 50, 1),
+        noise_fn(shared, True, empty=True)(rng(5), 50, 1),
+    )
+    np.testing.assert_array_equal(
+        noise_fn(apart, True)(rng(5), 50, 1), noise_fn(default, True)(rng(5), 50, 1)
+    )
+    assert not np.array_equal(
+        noise_fn(apart, True)(rng(5), 50, 1), noise_fn(shared, True)(rng(5), 50, 1)
+    )
+
+
 @pytest.mark.parametrize("cls", [NN1, NN2])
 def test_once_an_episode_is_stored_exploration_is_the_paper_s(cls):
     common = dict(
@@ -211,6 +229,12 @@ def test_empty_buffer_noise_finds_mountain_car_s_flag_where_uniform_does_not():
         ({"empty_buffer": "noise", "noise_sigma": 0.0}, "at sigma 0 is none"),
         ({"empty_buffer": "noise", "empty_buffer_sigma": 0.0}, "at sigma 0 is none"),
         ({"empty_buffer_sigma": 0.5}, "applies only with empty_buffer noise"),
+        ({"empty_buffer_ou_dt": 1.0}, "empty_buffer_ou_dt applies only with empty_buffer"),
+        (
+            {"empty_buffer": "noise", "noise": "gaussian", "empty_buffer_ou_dt": 1.0},
+            "with noise gaussian leave it unset",
+        ),
+        ({"empty_buffer": "noise", "empty_buffer_ou_dt": 0.0}, "empty_buffer_ou_dt"),
         ({"empty_buffer": "noise", "empty_buffer_sigma": -1.0}, "empty_buffer_sigma"),
         ({"empty_buffer": "noise", "empty_buffer_sigma": float("nan")}, "empty_buffer_sigma"),
     ],
@@ -223,9 +247,10 @@ def test_bad_empty_buffer_settings_are_one_line_errors(settings, message):
 
 def test_a_config_saved_before_the_option_loads_as_the_paper_s():
     data = NNConfig().to_dict()
-    del data["empty_buffer"], data["empty_buffer_sigma"]
+    del data["empty_buffer"], data["empty_buffer_sigma"], data["empty_buffer_ou_dt"]
     config = NNConfig.from_dict(data)
     assert config.empty_buffer == "uniform" and config.empty_buffer_sigma is None
+    assert config.empty_buffer_ou_dt is None
 
 
 def test_the_committed_table_recomputes_and_its_page_is_its_json():

@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from nnpolicy.analysis.beyond_records import Beyond
 from nnpolicy.analysis.records import FIG3_LABELS, Fig2, Fig3, Fig4, Sweep
 from nnpolicy.experiments.suite import RunRequest
 
@@ -20,6 +21,7 @@ DPI = 110
 FIG2_FILE = "fig2_success.png"
 FIG3_FILE = "fig3_action_norms.png"
 FIG4_FILE = "fig4_threshold.png"
+BEYOND_FILE = "beyond.png"
 FRAMES_PREFIX = "frames_"
 """Frame strips are ``frames_<task>.png``."""
 
@@ -46,6 +48,36 @@ def draw_fig2(fig2: Fig2, folder: Path) -> Path:
         axis.axis("off")
     figure.tight_layout()
     path = folder / FIG2_FILE
+    figure.savefig(path, dpi=DPI)
+    return path
+
+
+def draw_beyond(result: Beyond, folder: Path) -> Path:
+    """Each group's curves (the paper's variant and the others), one panel per group."""
+    count = len(result.groups)
+    columns = min(3, count)
+    rows_of_plots = math.ceil(count / columns)
+    figure = Figure(figsize=(4.2 * columns, 3.2 * rows_of_plots))
+    axes = figure.subplots(rows_of_plots, columns, squeeze=False)
+    for axis, group in zip(axes.flat, result.groups, strict=False):
+        for row in group.rows:
+            mean, low, high = row.curve
+            iterations = np.arange(1, len(mean) + 1)
+            label = f"{row.comparison.variant} ({row.comparison.policy.upper()})"
+            axis.plot(iterations, mean, label=label)
+            axis.fill_between(iterations, low, high, alpha=0.2)
+        axis.set_title(f"{group.task}: {group.name}", fontsize=9)
+        axis.xaxis.set_major_locator(MaxNLocator(integer=True))
+        axis.set_xlabel("iteration")
+        axis.set_ylabel(f"evaluation {group.measure}")
+        if group.measure == "success":
+            axis.set_ylim(-0.02, 1.02)
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=7)
+    for axis in list(axes.flat)[count:]:
+        axis.axis("off")
+    figure.tight_layout()
+    path = folder / BEYOND_FILE
     figure.savefig(path, dpi=DPI)
     return path
 

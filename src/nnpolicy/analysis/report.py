@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from nnpolicy.analysis import figures
+from nnpolicy.analysis.beyond_records import Beyond, beyond
 from nnpolicy.analysis.records import (
     FIG3_LABELS,
     REACH_LEVELS,
@@ -227,6 +228,47 @@ def table1_section(table1: Table1) -> str:
     )
 
 
+def beyond_section(result: Beyond, image: str) -> str:
+    """The beyond section: each group's settings beside the paper's variant, with their cost."""
+    parts = [
+        "## Beyond the paper\n\n"
+        "Options that go past the paper's policies (`nnpolicy reproduce --only beyond`), each "
+        "run on the same seeds as the paper's variant of its group. *Final* is the mean of a "
+        f"run's last {FINAL_ITERATIONS} iterations (evaluation success, or mean evaluation return "
+        "on the dense tasks), mean over seeds [95% bootstrap interval]; *minus the paper's* is "
+        "the mean per-seed difference with its interval. *First stored* is the median over "
+        "seeds of the first iteration that ended with an episode in the buffer (how many seeds "
+        "ever stored one); steps and time are a run's training environment steps and its "
+        "iterations' own wall clock, mean over seeds.\n\n"
+        f"![Beyond the paper]({image})\n"
+    ]
+    for group in result.groups:
+        lines = [
+            f"### {group.name[0].upper()}{group.name[1:]}: {group.task}",
+            "",
+            f"| setting | what changes | final {group.measure} | minus the paper's | "
+            "first stored | training steps | wall time | action norm |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        digits = 2 if group.measure == "success" else 1
+        for row in group.rows:
+            stored = [i for i in row.first_stored if not math.isnan(i)]
+            first = (
+                f"{np.median(stored):.0f} ({len(stored)}/{len(row.first_stored)} seeds)"
+                if stored
+                else f"never (0/{len(row.first_stored)})"
+            )
+            difference = "-" if row.difference is None else _signed_interval(row.difference, digits)
+            lines.append(
+                f"| {row.comparison.variant} ({row.comparison.policy.upper()}) | "
+                f"{row.comparison.question} | {_interval(row.final, digits)} | {difference} | "
+                f"{first} | {row.train_steps:,.0f} | {row.wall_s:.0f} s | "
+                f"{_interval(row.action_norm)} |"
+            )
+        parts.append("\n".join(lines) + "\n")
+    return "\n".join(parts)
+
+
 def frames_section(strips: list[Path]) -> str:
     """The frame strips, in the paper's task order."""
     strips = sorted(strips, key=lambda p: (task_order(_strip_task(p)), p.name))
@@ -267,6 +309,10 @@ def write(
         sections.append(fig4_section(gathered.fig4, f"figures/{image.name}"))
     if gathered.table1 is not None:
         sections.append(table1_section(gathered.table1))
+    past = beyond(sweep)
+    if past is not None:
+        image = figures.draw_beyond(past, folder)
+        sections.append(beyond_section(past, f"figures/{image.name}"))
     if frames:
         strips = figures.draw_frame_strips(sweep, best_final_policies(sweep), folder)
     else:
@@ -274,7 +320,10 @@ def write(
     if strips:
         sections.append(frames_section(strips))
     (root / "summary.json").write_text(
-        json.dumps([r.as_dict() for r in gathered.records], indent=1) + "\n"
+        json.dumps(
+            [r.as_dict() for r in gathered.records + (past.records if past else [])], indent=1
+        )
+        + "\n"
     )
     header = [
         "# nnpolicy: the paper's experiments, reproduced",

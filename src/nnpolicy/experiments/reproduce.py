@@ -30,6 +30,7 @@ from nnpolicy.experiments.run_folder import (
 from nnpolicy.experiments.suite import (
     EXPERIMENTS,
     FULL,
+    PAPER_EXPERIMENTS,
     QUICK,
     RunRequest,
     Scale,
@@ -79,7 +80,7 @@ def run_sweep(
     *,
     quick: bool = False,
     seeds: int | None = None,
-    only: tuple[str, ...] = EXPERIMENTS,
+    only: tuple[str, ...] = PAPER_EXPERIMENTS,
     workers: int = 2,
     backend: str = "local",
     ray_address: str | None = None,

@@ -18,7 +18,9 @@ from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NNConfig
 from nnpolicy.validation import COUNT, POSITIVE, Field, field_problems
 
-EXPERIMENTS = ("fig2", "fig3", "fig4", "table1")
+EXPERIMENTS = ("fig2", "fig3", "fig4", "table1", "beyond")
+PAPER_EXPERIMENTS = EXPERIMENTS[:4]
+"""What ``nnpolicy reproduce`` runs unless ``--only`` names others: the paper's own."""
 STICKY_LEVELS = (0.0, 0.05, 0.25, 0.5)
 FIG2_TASKS = tuple(task.name for task in TASKS if task.paper_task)
 """The paper's five sparse tasks, in the order the registry (and every report) lists them."""
@@ -48,6 +50,8 @@ class Scale:
     ``tau_episodes`` exploring episodes, measured before the sweep (``experiments.thresholds``)."""
     tau_episodes: int = 200
     sticky_episodes: int = 100
+    beyond_iterations: int | None = None
+    """Beyond the paper: cap every comparison's iterations at this (None: each its own)."""
 
     def __post_init__(self) -> None:
         problems = field_problems(
@@ -133,6 +137,7 @@ SCALE_FIELDS = {
     "fig4_iterations": Field("dict"),
     "tau_episodes": POSITIVE,
     "sticky_episodes": POSITIVE,
+    "beyond_iterations": Field("int", minimum=1, maximum=100_000, optional=True),
 }
 
 
@@ -181,6 +186,7 @@ QUICK = Scale(
     tau_quantiles=(0.5, 0.9, 0.99),
     tau_episodes=50,
     sticky_episodes=50,
+    beyond_iterations=2,
 )
 
 
@@ -236,7 +242,7 @@ def check_experiments(only: tuple[str, ...]) -> None:
         )
 
 
-def paper_suite(scale: Scale, only: tuple[str, ...] = EXPERIMENTS) -> list[RunRequest]:
+def paper_suite(scale: Scale, only: tuple[str, ...] = PAPER_EXPERIMENTS) -> list[RunRequest]:
     """Every run the chosen experiments need, without duplicates, longest first."""
     check_experiments(only)
     unplaced = sorted(set(scale.fig4_iterations) - set(scale.taus)) if scale.tau_quantiles else []
@@ -327,8 +333,36 @@ def paper_suite(scale: Scale, only: tuple[str, ...] = EXPERIMENTS) -> list[RunRe
                             iterations=scale.fig4_iterations[task],
                         )
                     )
+    if "beyond" in only:
+        for request in beyond_requests(scale):
+            add(request)
     # Longest first: a pool then finishes the sweep soonest.
     return sorted(requests.values(), key=lambda r: -r.cost)
 
 
 NO_PENALTY = {"Reacher": {"reward_control_weight": 0.0}, "HalfCheetah": {"ctrl_cost_weight": 0.0}}
+
+
+def beyond_requests(scale: Scale) -> list[RunRequest]:
+    """The runs of every comparison beyond the paper (``experiments.beyond``), per seed."""
+    from nnpolicy.experiments.beyond import COMPARISONS, check_comparisons, run_name
+
+    check_comparisons(COMPARISONS)
+    requests = []
+    for comparison in COMPARISONS:
+        iterations = min(comparison.iterations, scale.beyond_iterations or comparison.iterations)
+        for seed in range(scale.seeds):
+            requests.append(
+                RunRequest(
+                    name=run_name(comparison, seed),
+                    experiment="beyond",
+                    task=comparison.task,
+                    variant=comparison.variant,
+                    seed=seed,
+                    env_id=f"nnpolicy/{comparison.task}-v0",
+                    policy=comparison.policy,
+                    config=_nn(scale, seed, **comparison.overrides),
+                    iterations=iterations,
+                )
+            )
+    return requests

@@ -87,6 +87,10 @@ class NNConfig:
     """empty_buffer noise: the noise's sigma while the buffer is empty; unset (None) uses
     noise_sigma. Once an episode is stored, exploration is the retrieved action plus noise at
     noise_sigma, as always."""
+    empty_buffer_ou_dt: float | None = None
+    """empty_buffer noise with noise ou: the OU process's time step while the buffer is empty;
+    unset (None) uses ou_dt. With empty_buffer_sigma it sets the exploration that finds the first
+    success apart from the noise around retrieved actions once something is stored."""
     archive_size: int = 0
     """Return-then-explore while the buffer is empty: keep the archive_size exploring episodes
     that reached the most novel states (1 / sqrt(count) of the rarest coarse cell of the
@@ -174,9 +178,14 @@ class NNConfig:
 
     def _empty_buffer_problems(self) -> list[str]:
         if self.empty_buffer == "uniform":
-            if self.empty_buffer_sigma is not None:
-                return ["empty_buffer_sigma applies only with empty_buffer noise"]
-            return []
+            return [
+                f"{name} applies only with empty_buffer noise"
+                for name in self.changed("empty_buffer_sigma", "empty_buffer_ou_dt")
+            ]
+        if self.empty_buffer_ou_dt is not None and self.noise != "ou":
+            return [
+                f"empty_buffer_ou_dt is the OU process's; with noise {self.noise} leave it unset"
+            ]
         sigma = self.noise_sigma if self.empty_buffer_sigma is None else self.empty_buffer_sigma
         if self.noise == "none" or sigma == 0.0:
             return [
@@ -224,6 +233,7 @@ CONFIG_FIELDS: dict[str, Field] = {
     "explore_repeat_max": Field("int", minimum=1, maximum=10_000),
     "empty_buffer": Field("str", choices=EMPTY_BUFFER_KINDS),
     "empty_buffer_sigma": Field("float", minimum=0.0, maximum=1e3, optional=True),
+    "empty_buffer_ou_dt": Field("float", above=0.0, maximum=1e3, optional=True),
     "archive_size": Field("int", minimum=0, maximum=10_000),
     "archive_share": Field("float", minimum=0.0, maximum=1.0),
     "archive_cell": Field("float", above=0.0, maximum=1e3),

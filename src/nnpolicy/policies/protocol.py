@@ -79,16 +79,16 @@ def noise_fn(
     """The exploration noise of the policy's config while exploring, else none.
 
     ``empty``: the noise of an exploring episode under ``empty_buffer`` noise while the buffer
-    is empty (at ``empty_buffer_sigma`` when it is set).
+    is empty (at ``empty_buffer_sigma`` and ``empty_buffer_ou_dt`` where they are set).
     """
     c = policy.config
     kind = c.noise if explore else "none"
-    sigma = c.noise_sigma
+    sigma, dt = c.noise_sigma, c.ou_dt
     if empty and c.empty_buffer_sigma is not None:
         sigma = c.empty_buffer_sigma
-    return partial(
-        episode_noise, kind, sigma=sigma, theta=c.ou_theta, dt=c.ou_dt, beta=c.noise_beta
-    )
+    if empty and c.empty_buffer_ou_dt is not None:
+        dt = c.empty_buffer_ou_dt
+    return partial(episode_noise, kind, sigma=sigma, theta=c.ou_theta, dt=dt, beta=c.noise_beta)
 
 
 def run_episodes(

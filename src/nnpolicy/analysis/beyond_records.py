@@ -1,0 +1,138 @@
+"""The numbers of the report's beyond section, gathered from the run folders (pure).
+
+Each group (what is compared, on one task) sets every setting beside the paper's variant on the
+same seeds: final value (success or return, the mean of the last iterations), the paired
+difference from the paper's, and what it costs: the iteration of the first stored episode, the
+training environment steps and the wall-clock time of a run, the action norm.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from nnpolicy.analysis.records import Record, Sweep
+from nnpolicy.analysis.stats import curve_band, final_value, mean_ci
+from nnpolicy.experiments.beyond import COMPARISONS, MEASURES, PAPER, Comparison, comparison_of
+from nnpolicy.experiments.suite import RunRequest
+
+
+@dataclass
+class Row:
+    """One setting of a group, over the seeds it finished."""
+
+    comparison: Comparison
+    final: Record
+    difference: Record | None
+    """Per-seed final minus the paper variant's on the same seed (None for the paper's)."""
+    first_stored: list[float]
+    """Per seed, the first iteration that ended with an episode stored (NaN: never)."""
+    train_steps: float
+    """Training environment steps of a run, mean over seeds."""
+    wall_s: float
+    """Wall-clock seconds of a run (its iterations' own clocks), mean over seeds."""
+    action_norm: Record
+    curve: tuple[np.ndarray, np.ndarray, np.ndarray]
+    """Per iteration: mean over seeds and its 95% band."""
+
+
+@dataclass
+class Group:
+    """One question on one task: the paper's variant first, then the others in listed order."""
+
+    name: str
+    task: str
+    measure: str
+    rows: list[Row]
+
+
+@dataclass
+class Beyond:
+    """The beyond section's groups, and their records for ``summary.json``."""
+
+    groups: list[Group]
+    records: list[Record]
+
+
+def _by_setting(sweep: Sweep) -> dict[tuple[str, str], list[tuple[Comparison, RunRequest]]]:
+    found: dict[tuple[str, str], list[tuple[Comparison, RunRequest]]] = {}
+    for request in sweep.of("beyond"):
+        comparison = comparison_of(request.name)
+        if comparison is None or not sweep.finished(request):
+            continue
+        found.setdefault((comparison.group, comparison.task), []).append((comparison, request))
+    return found
+
+
+def beyond(sweep: Sweep) -> Beyond | None:
+    """Every group with its paper variant finished; None when the sweep ran none."""
+    groups, records = [], []
+    for (name, task), runs in _by_setting(sweep).items():
+        settings: dict[str, tuple[Comparison, list[RunRequest]]] = {}
+        for comparison, request in runs:
+            settings.setdefault(comparison.variant, (comparison, []))[1].append(request)
+        if PAPER not in settings:
+            continue
+        paper_comparison = settings[PAPER][0]
+        column = MEASURES[paper_comparison.measure]
+        paper_finals = _finals(sweep, settings[PAPER][1], column)
+        ordered = [PAPER, *(variant for variant in settings if variant != PAPER)]
+        rows = []
+        for variant in ordered:
+            comparison, requests = settings[variant]
+            requests = sorted(requests, key=lambda r: r.seed)
+            metrics = [sweep.metrics(r) for r in requests]
+            finals = _finals(sweep, requests, column)
+            setting = f"{name}: {variant}"
+            final = _record(
+                task, variant, setting, f"final {paper_comparison.measure}", finals.values()
+            )
+            difference = None
+            common = sorted(set(finals) & set(paper_finals))
+            if variant != PAPER and common:
+                difference = _record(
+                    task,
+                    variant,
+                    setting,
+                    f"final {paper_comparison.measure} minus the paper's",
+                    [finals[seed] - paper_finals[seed] for seed in common],
+                )
+            norms = [final_value(rows, "action_norm_mean") for rows in metrics]
+            rows.append(
+                Row(
+                    comparison=comparison,
+                    final=final,
+                    difference=difference,
+                    first_stored=[_first_stored(rows) for rows in metrics],
+                    train_steps=float(np.mean([rows[-1]["env_steps"] for rows in metrics])),
+                    wall_s=float(np.mean([sum(r["wall_time_s"] for r in m) for m in metrics])),
+                    action_norm=_record(task, variant, setting, "action norm", norms),
+                    curve=curve_band([[row[column] for row in rows] for rows in metrics]),
+                )
+            )
+            records += [final, *([difference] if difference else []), rows[-1].action_norm]
+        groups.append(Group(name, task, paper_comparison.measure, rows))
+    if not groups:
+        return None
+    listed = [(c.group, c.task) for c in COMPARISONS]
+    groups.sort(key=lambda g: listed.index((g.name, g.task)))
+    return Beyond(groups, records)
+
+
+def _finals(sweep: Sweep, requests: list[RunRequest], column: str) -> dict[int, float]:
+    return {r.seed: final_value(sweep.metrics(r), column) for r in requests}
+
+
+def _first_stored(rows: list[dict[str, float]]) -> float:
+    for row in rows:
+        if row["buffer_episodes"] > 0:
+            return float(row["iteration"])
+    return float("nan")
+
+
+def _record(task: str, variant: str, setting: str, metric: str, values: Iterable[float]) -> Record:
+    numbers = [float(v) for v in values]
+    mean, low, high = mean_ci(numbers)
+    return Record("beyond", task, variant, setting, metric, mean, low, high, len(numbers))

@@ -1,0 +1,131 @@
+"""Beyond the paper: options that go past its policies, each beside the paper's variant.
+
+Each ``Comparison`` is one row of the report's beyond section: a setting of NN-1 or NN-2 on one
+task, run on the same seeds as the paper's variant of its group (the variant named ``paper``), so
+that the difference is paired by seed. ``nnpolicy reproduce --only beyond`` runs them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from nnpolicy.errors import NNPolicyError
+
+PAPER = "paper"
+"""The variant of a group that is the paper's own, the baseline of the others."""
+MEASURES = {"success": "eval_success_rate", "return": "eval_return_mean"}
+"""What a group compares, and the metrics column it reads."""
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One setting of a group, compared with the group's paper variant on the same seeds."""
+
+    group: str
+    """What the group asks, as the report's heading names it (e.g. ``the first success``)."""
+    task: str
+    """A registered task's name (``SparseMountainCar``, ``DenseReacher``)."""
+    policy: str
+    variant: str
+    """A short name, unique in its group; ``paper`` is the group's baseline."""
+    question: str
+    """What changes, in words."""
+    iterations: int
+    overrides: dict[str, Any] = field(default_factory=dict)
+    """``NNConfig`` fields that differ from the defaults."""
+    measure: str = "success"
+    """success: evaluation success; return: mean evaluation return (the dense tasks)."""
+
+    def __post_init__(self) -> None:
+        if self.measure not in MEASURES:
+            raise NNPolicyError(
+                f"comparison {self.variant}: measure must be one of {', '.join(MEASURES)}"
+            )
+
+
+FIRST_SUCCESS = {
+    "empty_buffer": "noise",
+    "empty_buffer_sigma": 1.0,
+    "empty_buffer_ou_dt": 1.0,
+}
+"""While nothing is stored, explore with the OU process alone at full range and per-step theta
+(dt 1): of the processes ``nnpolicy explore`` measured, the one that reached Mountain Car's goal.
+Once an episode is stored, exploration is the paper's (OU at sigma 0.2, dt 0.01)."""
+FIRST_SUCCESS_TEXT = "while the buffer is empty: OU alone at sigma 1, dt 1, not uniform actions"
+NO_FLOOR = -1e9
+"""A threshold below any return: with top-k, the buffer holds the best k episodes from the start."""
+
+
+def _first_success(task: str, policy: str, iterations: int) -> tuple[Comparison, ...]:
+    group = "the first success"
+    return (
+        Comparison(group, task, policy, PAPER, f"the paper's {policy.upper()}", iterations),
+        Comparison(group, task, policy, "ou-first", FIRST_SUCCESS_TEXT, iterations, FIRST_SUCCESS),
+    )
+
+
+def _climbing(task: str, tau: float, k: int, iterations: int) -> tuple[Comparison, ...]:
+    group = "a threshold that climbs"
+    top_k = {"threshold": NO_FLOOR, "threshold_rule": "top-k", "threshold_k": k}
+    text = f"the buffer keeps its {k} best episodes; the bar rises to the {k}th's return"
+    return (
+        Comparison(
+            group,
+            task,
+            "nn1",
+            PAPER,
+            f"the paper's NN-1 at Fig. 4's best fixed tau, {tau:g}",
+            iterations,
+            {"threshold": tau},
+            measure="return",
+        ),
+        Comparison(group, task, "nn1", "top-k", text, iterations, top_k, measure="return"),
+        Comparison(group, task, "nn2", "top-k-nn2", text, iterations, top_k, measure="return"),
+    )
+
+
+COMPARISONS: tuple[Comparison, ...] = (
+    # the two tasks the paper's exploration never solves, then the three it does
+    *_first_success("SparseMountainCar", "nn2", 20),
+    *_first_success("SparseCartpoleSwingup", "nn2", 20),
+    *_first_success("SparseReacher", "nn2", 20),
+    *_first_success("SparseHalfCheetah", "nn1", 8),
+    *_first_success("SparseDoublePendulum", "nn2", 15),
+    *_climbing("DenseReacher", -33.5, 100, 100),
+    *_climbing("DenseHalfCheetah", -124.0, 10, 10)[:2],  # NN-2 here costs an hour a seed
+)
+"""Every comparison of ``nnpolicy reproduce --only beyond``, in the report's order."""
+
+
+def check_comparisons(comparisons: tuple[Comparison, ...]) -> None:
+    """Refuse groups without their paper variant and variants named twice."""
+    seen: set[tuple[str, str, str]] = set()
+    groups = {(c.group, c.task) for c in comparisons}
+    for comparison in comparisons:
+        key = (comparison.group, comparison.task, comparison.variant)
+        if key in seen:
+            raise NNPolicyError(f"comparison {key} is listed twice")
+        seen.add(key)
+    for group, task in sorted(groups):
+        if (group, task, PAPER) not in seen:
+            raise NNPolicyError(f"the group {group!r} on {task} has no {PAPER!r} variant")
+
+
+def slug(group: str) -> str:
+    """A group's name as a folder name (``the first success``: ``first-success``)."""
+    return group.removeprefix("the ").removeprefix("a ").replace(" ", "-")
+
+
+def run_name(comparison: Comparison, seed: int) -> str:
+    """The run's folder under ``runs/``."""
+    return f"beyond/{slug(comparison.group)}/{comparison.task}/{comparison.variant}/seed{seed}"
+
+
+def comparison_of(name: str) -> Comparison | None:
+    """The comparison whose run folder is ``name`` (any seed), if one is listed."""
+    prefix = name.rsplit("/seed", 1)[0]
+    for comparison in COMPARISONS:
+        if run_name(comparison, 0).rsplit("/seed", 1)[0] == prefix:
+            return comparison
+    return None
