@@ -15,7 +15,7 @@ import numpy as np
 
 from nnpolicy.analysis.records import Record, Sweep
 from nnpolicy.analysis.stats import curve_band, final_value, mean_ci
-from nnpolicy.experiments.beyond import COMPARISONS, MEASURES, PAPER, Comparison, comparison_of
+from nnpolicy.experiments.beyond import MEASURES, PAPER, Comparison, comparison_of, listed_order
 from nnpolicy.experiments.suite import RunRequest
 
 
@@ -116,8 +116,7 @@ def beyond(sweep: Sweep) -> Beyond | None:
         groups.append(Group(name, task, paper_comparison.measure, rows))
     if not groups:
         return None
-    listed = [(c.group, c.task) for c in COMPARISONS]
-    groups.sort(key=lambda g: listed.index((g.name, g.task)))
+    groups.sort(key=lambda g: listed_order(g.name, g.task))
     return Beyond(groups, records)
 
 

@@ -129,3 +129,9 @@ def comparison_of(name: str) -> Comparison | None:
         if run_name(comparison, 0).rsplit("/seed", 1)[0] == prefix:
             return comparison
     return None
+
+
+def listed_order(group: str, task: str) -> int:
+    """Where a group first appears in ``COMPARISONS`` (the report's order)."""
+    listed = [(c.group, c.task) for c in COMPARISONS]
+    return listed.index((group, task)) if (group, task) in listed else len(listed)

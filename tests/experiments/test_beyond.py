@@ -1,0 +1,119 @@
+"""Beyond the paper: the comparisons' plan, and the report's section computed from the runs."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from nnpolicy.analysis.stats import final_value, mean_ci
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments import beyond
+from nnpolicy.experiments.beyond import (
+    COMPARISONS,
+    PAPER,
+    Comparison,
+    check_comparisons,
+    comparison_of,
+)
+from nnpolicy.experiments.run_folder import read_metrics
+from nnpolicy.experiments.suite import FULL, QUICK, Scale, paper_suite
+from nnpolicy.reproduction import reproduce
+
+
+def test_every_group_has_the_paper_s_variant_and_names_are_unique():
+    check_comparisons(COMPARISONS)
+    requests = paper_suite(FULL, ("beyond",))
+    assert {r.experiment for r in requests} == {"beyond"}
+    assert len({r.name for r in requests}) == len(requests) == 5 * len(COMPARISONS)
+    for request in requests:
+        comparison = comparison_of(request.name)
+        assert comparison is not None and comparison.task == request.task
+        assert request.iterations == comparison.iterations
+        assert request.config.seed == request.seed
+        for field, value in comparison.overrides.items():
+            assert getattr(request.config, field) == value
+    # the paper's variant is the defaults but for its threshold
+    for comparison in COMPARISONS:
+        if comparison.variant == PAPER:
+            assert set(comparison.overrides) <= {"threshold"}
+
+
+def test_beyond_runs_only_when_asked_and_the_quick_scale_caps_its_iterations():
+    assert not [
+        r for r in paper_suite(FULL, ("fig2", "fig3", "table1")) if r.experiment == "beyond"
+    ]
+    quick = paper_suite(QUICK, ("beyond",))
+    assert {r.iterations for r in quick} == {2}
+    assert {r.seed for r in quick} == {0, 1}
+
+
+@pytest.mark.parametrize(
+    ("comparisons", "message"),
+    [
+        ((Comparison("g", "SparseReacher", "nn1", "other", "q", 1),), "has no 'paper' variant"),
+        (
+            (
+                Comparison("g", "SparseReacher", "nn1", PAPER, "q", 1),
+                Comparison("g", "SparseReacher", "nn2", PAPER, "q", 1),
+            ),
+            "listed twice",
+        ),
+    ],
+)
+def test_a_group_without_its_baseline_or_with_a_name_twice_is_refused(comparisons, message):
+    with pytest.raises(NNPolicyError, match=message):
+        check_comparisons(comparisons)
+
+
+def test_an_unknown_measure_is_refused():
+    with pytest.raises(NNPolicyError, match="measure must be one of"):
+        Comparison("g", "SparseReacher", "nn1", PAPER, "q", 1, measure="speed")
+
+
+SMALL = (
+    *beyond._first_success("SparseMountainCar", "nn2", 2),
+    *beyond._climbing("DenseReacher", -33.5, 5, 2),
+)
+
+
+def test_the_section_sets_each_setting_beside_the_paper_s_from_the_runs(tmp_path, monkeypatch):
+    monkeypatch.setattr(beyond, "COMPARISONS", SMALL)
+    scale = dataclasses.replace(QUICK, train_episodes=6, eval_episodes=4, beyond_iterations=None)
+    assert isinstance(scale, Scale)
+    report = reproduce(tmp_path, scale=scale, only=("beyond",), workers=1, frames=False)
+    text = report.read_text()
+    assert "## Beyond the paper" in text
+    assert "### The first success: SparseMountainCar" in text
+    assert "### A threshold that climbs: DenseReacher" in text
+    assert (tmp_path / "figures" / "beyond.png").is_file()
+    records = json.loads((tmp_path / "summary.json").read_text())
+    assert {r["experiment"] for r in records} == {"beyond"}
+    runs = tmp_path / "runs"
+
+    def finals(comparison, column):
+        return [
+            final_value(read_metrics(runs / beyond.run_name(comparison, seed)), column)
+            for seed in range(scale.seeds)
+        ]
+
+    paper, top_k, _ = SMALL[2:]
+    paired = np.subtract(finals(top_k, "eval_return_mean"), finals(paper, "eval_return_mean"))
+    mean, low, high = mean_ci(paired)
+    [record] = [
+        r
+        for r in records
+        if r["task"] == "DenseReacher"
+        and r["variant"] == "top-k"
+        and r["metric"] == "final return minus the paper's"
+    ]
+    assert (record["mean"], record["ci_low"], record["ci_high"]) == pytest.approx((mean, low, high))
+    assert record["seeds"] == scale.seeds
+    # top-k keeps at most k episodes; the paper's fixed tau never prunes
+    for seed in range(scale.seeds):
+        rows = read_metrics(runs / beyond.run_name(top_k, seed))
+        assert all(row["buffer_episodes"] <= 5 for row in rows)
+    # Mountain Car: the paper's NN-2 never stores an episode in these few episodes
+    assert (
+        "never (0/2)" in text.split("### The first success: SparseMountainCar")[1].split("###")[0]
+    )
