@@ -72,7 +72,10 @@ def test_an_unknown_measure_is_refused():
 
 
 SMALL = (
-    *beyond._first_success("SparseMountainCar", "nn2", 2),
+    *(
+        dataclasses.replace(c, sticky=(0.25,))
+        for c in beyond._first_success("SparseMountainCar", "nn2", 2)[:2]
+    ),
     *beyond._climbing("DenseReacher", -33.5, 5, 2),
 )
 
@@ -114,6 +117,17 @@ def test_the_section_sets_each_setting_beside_the_paper_s_from_the_runs(tmp_path
         rows = read_metrics(runs / beyond.run_name(top_k, seed))
         assert all(row["buffer_episodes"] <= 5 for row in rows)
     # Mountain Car: the paper's NN-2 never stores an episode in these few episodes
-    assert (
-        "never (0/2)" in text.split("### The first success: SparseMountainCar")[1].split("###")[0]
-    )
+    car = text.split("### The first success: SparseMountainCar")[1].split("###")[0]
+    assert "| paper (NN2) |" in car and "never (0/2)" in car
+    # sticky actions: a column where the setting asked for them, from each run's sticky.json
+    assert "sticky 25% |" in car and "sticky" not in text.split("climbs: DenseReacher")[1]
+    ou_first = SMALL[1]
+    rates = [
+        json.loads((runs / beyond.run_name(ou_first, seed) / "sticky.json").read_text())[0]
+        for seed in range(scale.seeds)
+    ]
+    assert [rate["sticky"] for rate in rates] == [0.25, 0.25]
+    [record] = [
+        r for r in records if r["variant"] == "ou-first" and r["metric"] == "success at sticky 0.25"
+    ]
+    assert record["mean"] == pytest.approx(np.mean([rate["success_rate"] for rate in rates]))

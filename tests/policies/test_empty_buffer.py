@@ -14,7 +14,7 @@ from nnpolicy.analysis.exploration import (
 )
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NN1, NN2, NNConfig
-from nnpolicy.policies.protocol import evaluation_episodes, noise_fn
+from nnpolicy.policies.protocol import evaluation_episodes, noise_fn, share_draw
 from nnpolicy.rollout.episodes import TRAIN, noise_alone, plan_episode
 
 POINT = "nnpolicy/PointMass-v0"
@@ -192,6 +192,27 @@ def test_empty_buffer_ou_dt_sets_the_time_step_only_while_the_buffer_is_empty():
     )
 
 
+def test_empty_buffer_share_mixes_the_noise_alone_with_the_paper_s_uniform_actions():
+    noise = dict(empty_buffer="noise", empty_buffer_sigma=1.0, seed=6, max_episode_steps=60)
+    uniform = NN1(CAR, NNConfig(seed=6, max_episode_steps=60)).run_episodes(
+        12, TRAIN, 0, explore=True
+    )
+    alone = NN1(CAR, NNConfig(**noise)).run_episodes(12, TRAIN, 0, explore=True)
+    mixed_policy = NN1(CAR, NNConfig(empty_buffer_share=0.5, batch_episodes=5, **noise))
+    mixed = mixed_policy.run_episodes(12, TRAIN, 0, explore=True)
+    chosen = [share_draw(6, TRAIN, 0, n) < 0.5 for n in range(12)]
+    assert 0 < sum(chosen) < 12
+    for number, episode in enumerate(mixed):
+        like = alone[number] if chosen[number] else uniform[number]
+        np.testing.assert_array_equal(episode.actions, like.actions)
+    # share 0 is the paper's exploration exactly
+    none = NN1(CAR, NNConfig(empty_buffer_share=0.0, **noise)).run_episodes(
+        12, TRAIN, 0, explore=True
+    )
+    for one, other in zip(none, uniform, strict=True):
+        np.testing.assert_array_equal(one.actions, other.actions)
+
+
 @pytest.mark.parametrize("cls", [NN1, NN2])
 def test_once_an_episode_is_stored_exploration_is_the_paper_s(cls):
     common = dict(
@@ -230,6 +251,8 @@ def test_empty_buffer_noise_finds_mountain_car_s_flag_where_uniform_does_not():
         ({"empty_buffer": "noise", "empty_buffer_sigma": 0.0}, "at sigma 0 is none"),
         ({"empty_buffer_sigma": 0.5}, "applies only with empty_buffer noise"),
         ({"empty_buffer_ou_dt": 1.0}, "empty_buffer_ou_dt applies only with empty_buffer"),
+        ({"empty_buffer_share": 0.5}, "empty_buffer_share applies only with empty_buffer"),
+        ({"empty_buffer": "noise", "empty_buffer_share": 1.5}, "empty_buffer_share"),
         (
             {"empty_buffer": "noise", "noise": "gaussian", "empty_buffer_ou_dt": 1.0},
             "with noise gaussian leave it unset",
@@ -248,9 +271,10 @@ def test_bad_empty_buffer_settings_are_one_line_errors(settings, message):
 def test_a_config_saved_before_the_option_loads_as_the_paper_s():
     data = NNConfig().to_dict()
     del data["empty_buffer"], data["empty_buffer_sigma"], data["empty_buffer_ou_dt"]
+    del data["empty_buffer_share"]
     config = NNConfig.from_dict(data)
     assert config.empty_buffer == "uniform" and config.empty_buffer_sigma is None
-    assert config.empty_buffer_ou_dt is None
+    assert config.empty_buffer_ou_dt is None and config.empty_buffer_share == 1.0
 
 
 def test_the_committed_table_recomputes_and_its_page_is_its_json():

@@ -8,6 +8,7 @@ training environment steps and the wall-clock time of a run, the action norm.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -15,6 +16,7 @@ import numpy as np
 
 from nnpolicy.analysis.records import Record, Sweep
 from nnpolicy.analysis.stats import curve_band, final_value, mean_ci
+from nnpolicy.experiments.backends import STICKY_FILE
 from nnpolicy.experiments.beyond import MEASURES, PAPER, Comparison, comparison_of, listed_order
 from nnpolicy.experiments.suite import RunRequest
 
@@ -36,6 +38,8 @@ class Row:
     action_norm: Record
     curve: tuple[np.ndarray, np.ndarray, np.ndarray]
     """Per iteration: mean over seeds and its 95% band."""
+    sticky: dict[float, Record]
+    """Success of the final policies under each sticky-action chance the setting asked for."""
 
 
 @dataclass
@@ -110,9 +114,11 @@ def beyond(sweep: Sweep) -> Beyond | None:
                     wall_s=float(np.mean([sum(r["wall_time_s"] for r in m) for m in metrics])),
                     action_norm=_record(task, variant, setting, "action norm", norms),
                     curve=curve_band([[row[column] for row in rows] for rows in metrics]),
+                    sticky=_sticky(sweep, requests, task, variant, setting),
                 )
             )
             records += [final, *([difference] if difference else []), rows[-1].action_norm]
+            records += list(rows[-1].sticky.values())
         groups.append(Group(name, task, paper_comparison.measure, rows))
     if not groups:
         return None
@@ -122,6 +128,27 @@ def beyond(sweep: Sweep) -> Beyond | None:
 
 def _finals(sweep: Sweep, requests: list[RunRequest], column: str) -> dict[int, float]:
     return {r.seed: final_value(sweep.metrics(r), column) for r in requests}
+
+
+def _sticky(
+    sweep: Sweep, requests: list[RunRequest], task: str, variant: str, setting: str
+) -> dict[float, Record]:
+    """Per sticky chance, the final policies' success over the seeds that evaluated it."""
+    evaluations = []
+    for request in requests:
+        path = sweep.runs / request.name / STICKY_FILE
+        if request.sticky and path.is_file():
+            evaluations.append(
+                {e["sticky"]: e["success_rate"] for e in json.loads(path.read_text())}
+            )
+    levels = sorted({level for e in evaluations for level in e})
+    return {
+        level: _record(
+            task, variant, setting, f"success at sticky {level:g}", [e[level] for e in evaluations]
+        )
+        for level in levels
+        if all(level in e for e in evaluations)
+    }
 
 
 def _first_stored(rows: list[dict[str, float]]) -> float:

@@ -410,7 +410,12 @@ def table1(sweep: Sweep) -> Table1 | None:
         evaluations = []
         for request in sweep.requests:
             path = sweep.runs / request.name / STICKY_FILE
-            if request.sticky and request.variant == variant and path.is_file():
+            if (
+                request.experiment == "fig2"
+                and request.sticky
+                and request.variant == variant
+                and path.is_file()
+            ):
                 evaluations.append(
                     {e["sticky"]: e["success_rate"] for e in json.loads(path.read_text())}
                 )

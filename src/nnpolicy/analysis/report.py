@@ -239,16 +239,19 @@ def beyond_section(result: Beyond, image: str) -> str:
         "the mean per-seed difference with its interval. *First stored* is the median over "
         "seeds of the first iteration that ended with an episode in the buffer (how many seeds "
         "ever stored one); steps and time are a run's training environment steps and its "
-        "iterations' own wall clock, mean over seeds.\n\n"
+        "iterations' own wall clock, mean over seeds; *sticky* columns are the final policies' "
+        "success with that chance of repeating the previous action (as Table 1).\n\n"
         f"![Beyond the paper]({image})\n"
     ]
     for group in result.groups:
+        levels = sorted({level for row in group.rows for level in row.sticky})
         lines = [
             f"### {group.name[0].upper()}{group.name[1:]}: {group.task}",
             "",
             f"| setting | what changes | final {group.measure} | minus the paper's | "
-            "first stored | training steps | wall time | action norm |",
-            "|---|---|---|---|---|---|---|---|",
+            "first stored | training steps | wall time | action norm |"
+            + "".join(f" sticky {level:.0%} |" for level in levels),
+            "|---|---|---|---|---|---|---|---|" + "---|" * len(levels),
         ]
         digits = 2 if group.measure == "success" else 1
         for row in group.rows:
@@ -262,11 +265,19 @@ def beyond_section(result: Beyond, image: str) -> str:
             lines.append(
                 f"| {row.comparison.variant} ({row.comparison.policy.upper()}) | "
                 f"{row.comparison.question} | {_interval(row.final, digits)} | {difference} | "
-                f"{first} | {row.train_steps:,.0f} | {row.wall_s:.0f} s | "
+                f"{first} | {row.train_steps:,.0f} | {_seconds(row.wall_s)} | "
                 f"{_interval(row.action_norm)} |"
+                + "".join(
+                    f" {_interval(row.sticky[level])} |" if level in row.sticky else " - |"
+                    for level in levels
+                )
             )
         parts.append("\n".join(lines) + "\n")
     return "\n".join(parts)
+
+
+def _seconds(value: float) -> str:
+    return f"{value:.1f} s" if value < 10 else f"{value:.0f} s"
 
 
 def frames_section(strips: list[Path]) -> str:

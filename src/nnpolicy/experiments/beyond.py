@@ -36,6 +36,8 @@ class Comparison:
     """``NNConfig`` fields that differ from the defaults."""
     measure: str = "success"
     """success: evaluation success; return: mean evaluation return (the dense tasks)."""
+    sticky: tuple[float, ...] = ()
+    """Also evaluate the final policy with these sticky-action chances (as Table 1)."""
 
     def __post_init__(self) -> None:
         if self.measure not in MEASURES:
@@ -52,16 +54,49 @@ FIRST_SUCCESS = {
 """While nothing is stored, explore with the OU process alone at full range and per-step theta
 (dt 1): of the processes ``nnpolicy explore`` measured, the one that reached Mountain Car's goal.
 Once an episode is stored, exploration is the paper's (OU at sigma 0.2, dt 0.01)."""
-FIRST_SUCCESS_TEXT = "while the buffer is empty: OU alone at sigma 1, dt 1, not uniform actions"
+MIXED = {**FIRST_SUCCESS, "empty_buffer_share": 0.5}
+"""As ``FIRST_SUCCESS`` for half of the exploring episodes, the paper's uniform actions for the
+others: where uniform actions find the first success (Half-Cheetah), half of them still do."""
+RETURNING = {**MIXED, "archive_size": 100}
+"""``MIXED``, and half of the exploring episodes first return, open loop, to the most novel
+state an archived episode reached (return-then-explore), while nothing is stored."""
 NO_FLOOR = -1e9
 """A threshold below any return: with top-k, the buffer holds the best k episodes from the start."""
+STICKY = (0.05, 0.25, 0.5)
+"""Table 1's sticky-action chances, asked of the retrieval comparisons' final policies."""
 
 
 def _first_success(task: str, policy: str, iterations: int) -> tuple[Comparison, ...]:
     group = "the first success"
     return (
         Comparison(group, task, policy, PAPER, f"the paper's {policy.upper()}", iterations),
-        Comparison(group, task, policy, "ou-first", FIRST_SUCCESS_TEXT, iterations, FIRST_SUCCESS),
+        Comparison(
+            group,
+            task,
+            policy,
+            "ou-first",
+            "while the buffer is empty: OU alone at sigma 1, dt 1, not uniform actions",
+            iterations,
+            FIRST_SUCCESS,
+        ),
+        Comparison(
+            group,
+            task,
+            policy,
+            "ou-half",
+            "while the buffer is empty: half of the episodes as ou-first, half uniform",
+            iterations,
+            MIXED,
+        ),
+        Comparison(
+            group,
+            task,
+            policy,
+            "ou-half-return",
+            "ou-half, and half of the episodes first return to an archived novel state",
+            iterations,
+            RETURNING,
+        ),
     )
 
 
@@ -85,15 +120,49 @@ def _climbing(task: str, tau: float, k: int, iterations: int) -> tuple[Compariso
     )
 
 
+def _retrieval(
+    policy: str, iterations: int, options: dict[str, tuple[str, dict[str, Any]]]
+) -> tuple[Comparison, ...]:
+    group = f"{policy.upper()}'s retrieval under drift and sticky actions"
+    return tuple(
+        Comparison(
+            group, "SparseReacher", policy, variant, text, iterations, overrides, sticky=STICKY
+        )
+        for variant, (text, overrides) in {
+            PAPER: (f"the paper's {policy.upper()}", {}),
+            **options,
+        }.items()
+    )
+
+
 COMPARISONS: tuple[Comparison, ...] = (
     # the two tasks the paper's exploration never solves, then the three it does
-    *_first_success("SparseMountainCar", "nn2", 20),
-    *_first_success("SparseCartpoleSwingup", "nn2", 20),
+    *_first_success("SparseMountainCar", "nn2", 30),
+    *_first_success("SparseCartpoleSwingup", "nn2", 30),
     *_first_success("SparseReacher", "nn2", 20),
     *_first_success("SparseHalfCheetah", "nn1", 8),
     *_first_success("SparseDoublePendulum", "nn2", 15),
     *_climbing("DenseReacher", -33.5, 100, 100),
     *_climbing("DenseHalfCheetah", -124.0, 10, 10)[:2],  # NN-2 here costs an hour a seed
+    *_retrieval(
+        "nn1",
+        60,
+        {
+            "replan-drift": (
+                "closed loop: re-retrieve any stored step once 5 away from the followed one",
+                {"replan_drift": 5.0},
+            ),
+            "reliable": (
+                "replay the most reliable of the 5 nearest episodes (optimistic counts)",
+                {"choose": "reliable"},
+            ),
+        },
+    ),
+    *_retrieval(
+        "nn2",
+        30,
+        {"key-std": ("each key dimension divided by its spread", {"key_scale": "std"})},
+    ),
 )
 """Every comparison of ``nnpolicy reproduce --only beyond``, in the report's order."""
 

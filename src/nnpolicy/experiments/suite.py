@@ -363,6 +363,8 @@ def beyond_requests(scale: Scale) -> list[RunRequest]:
                     policy=comparison.policy,
                     config=_nn(scale, seed, **comparison.overrides),
                     iterations=iterations,
+                    sticky=comparison.sticky,
+                    sticky_episodes=scale.sticky_episodes,
                 )
             )
     return requests

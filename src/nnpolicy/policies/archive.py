@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.rollout.episodes import Episode
+from nnpolicy.rollout.episodes import Episode, episode_draw
 
 
 class NoveltyArchive:
@@ -220,8 +220,7 @@ def return_draw(seed: int, phase: int, iteration: int, number: int) -> float:
 
     From a fifth generator of the episode's own, so its other draws are as without the archive.
     """
-    child = np.random.SeedSequence([seed, phase, iteration, number]).spawn(5)[4]
-    return float(np.random.default_rng(child).random())
+    return episode_draw(seed, phase, iteration, number, 4)
 
 
 class Returning:

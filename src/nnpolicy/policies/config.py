@@ -87,6 +87,10 @@ class NNConfig:
     """empty_buffer noise: the noise's sigma while the buffer is empty; unset (None) uses
     noise_sigma. Once an episode is stored, exploration is the retrieved action plus noise at
     noise_sigma, as always."""
+    empty_buffer_share: float = 1.0
+    """empty_buffer noise: the chance that an exploring episode takes the noise alone while the
+    buffer is empty (a draw from a sixth generator of the episode's own); the others take
+    uniform random actions, as the paper's. 1: every one."""
     empty_buffer_ou_dt: float | None = None
     """empty_buffer noise with noise ou: the OU process's time step while the buffer is empty;
     unset (None) uses ou_dt. With empty_buffer_sigma it sets the exploration that finds the first
@@ -180,7 +184,9 @@ class NNConfig:
         if self.empty_buffer == "uniform":
             return [
                 f"{name} applies only with empty_buffer noise"
-                for name in self.changed("empty_buffer_sigma", "empty_buffer_ou_dt")
+                for name in self.changed(
+                    "empty_buffer_sigma", "empty_buffer_ou_dt", "empty_buffer_share"
+                )
             ]
         if self.empty_buffer_ou_dt is not None and self.noise != "ou":
             return [
@@ -234,6 +240,7 @@ CONFIG_FIELDS: dict[str, Field] = {
     "empty_buffer": Field("str", choices=EMPTY_BUFFER_KINDS),
     "empty_buffer_sigma": Field("float", minimum=0.0, maximum=1e3, optional=True),
     "empty_buffer_ou_dt": Field("float", above=0.0, maximum=1e3, optional=True),
+    "empty_buffer_share": Field("float", minimum=0.0, maximum=1.0),
     "archive_size": Field("int", minimum=0, maximum=10_000),
     "archive_share": Field("float", minimum=0.0, maximum=1.0),
     "archive_cell": Field("float", above=0.0, maximum=1e3),

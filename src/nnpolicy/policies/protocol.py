@@ -30,6 +30,7 @@ from nnpolicy.rollout.episodes import (
     EVALUATE_SAVED,
     TRAIN,
     Episode,
+    episode_draw,
     noise_alone,
     plan_episode,
     run_batch,
@@ -71,6 +72,13 @@ class EvaluationResult:
     action_norm_mean: float
     episodes: int
     steps: int
+
+
+def share_draw(seed: int, phase: int, iteration: int, number: int) -> float:
+    """An episode's draw of whether it explores with the noise alone (below
+    ``empty_buffer_share``), from a sixth generator of its own.
+    """
+    return episode_draw(seed, phase, iteration, number, 5)
 
 
 def noise_fn(
@@ -143,7 +151,13 @@ def run_episodes(
         numbers = range(first, first + size)
         first += size
         retriever = policy if len(policy.index) > 0 else None
-        alone = empty_noise and retriever is None
+        share = c.empty_buffer_share
+        alone = [
+            empty_noise
+            and retriever is None
+            and (share >= 1.0 or share_draw(c.seed, phase, iteration, n) < share)
+            for n in numbers
+        ]
         plans = [
             plan_episode(
                 policy.config.seed,
@@ -152,13 +166,15 @@ def run_episodes(
                 n,
                 steps=policy.horizon,
                 action_space=policy.action_space,
-                noise_fn=empty_noises if alone else noises,
+                noise_fn=empty_noises if noise_only else noises,
                 hold=hold,
             )
-            for n in numbers
+            for n, noise_only in zip(numbers, alone, strict=True)
         ]
-        if alone:
-            plans = [noise_alone(plan, policy.action_space) for plan in plans]
+        plans = [
+            noise_alone(plan, policy.action_space) if noise_only else plan
+            for plan, noise_only in zip(plans, alone, strict=True)
+        ]
         archive = policy.archive if explore and retriever is None else None
         runner: Any = retriever
         if archive is not None and len(archive) > 0:

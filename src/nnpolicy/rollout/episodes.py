@@ -87,6 +87,17 @@ def _hold_generator(seed: int, phase: int, iteration: int, number: int) -> np.ra
     )
 
 
+def episode_draw(seed: int, phase: int, iteration: int, number: int, which: int) -> float:
+    """A draw uniform on [0, 1) from an episode's generator number ``which`` (0-based).
+
+    The first four are the reset, noise, random-action and hold generators; the fifth decides
+    whether an exploring episode returns to the archive, the sixth whether it explores with
+    the noise alone (``empty_buffer_share``). Each is its own, so none changes another's draws.
+    """
+    child = np.random.SeedSequence([seed, phase, iteration, number]).spawn(which + 1)[which]
+    return float(np.random.default_rng(child).random())
+
+
 def reset_seed(seed: int, phase: int, iteration: int, number: int) -> int:
     """The seed an episode resets its environment with (what ``plan_episode`` draws)."""
     return int(_generators(seed, phase, iteration, number)[0].integers(2**31 - 1))
