@@ -118,7 +118,7 @@ def test_the_section_sets_each_setting_beside_the_paper_s_from_the_runs(tmp_path
         assert all(row["buffer_episodes"] <= 5 for row in rows)
     # Mountain Car: the paper's NN-2 never stores an episode in these few episodes
     car = text.split("### The first success: SparseMountainCar")[1].split("###")[0]
-    assert "| paper (NN2) |" in car and "never (0/2)" in car
+    assert "| paper (NN-2) |" in car and "never (0/2)" in car
     # sticky actions: a column where the setting asked for them, from each run's sticky.json
     assert "sticky 25% |" in car and "sticky" not in text.split("climbs: DenseReacher")[1]
     ou_first = SMALL[1]

@@ -15,7 +15,6 @@ sys.path.insert(0, str(Path(__file__).parent))
 from tiny import TINY  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-PAPER = ROOT / "docs" / "results" / "paper"
 
 
 def in_git() -> bool:
@@ -68,14 +67,19 @@ def test_an_exported_sweep_rebuilds_its_summary_byte_for_byte(tmp_path):
     assert (exported / "summary.json").read_bytes() == summary
 
 
-@pytest.mark.skipif(
-    not (PAPER / "runs").is_dir(), reason="the committed report holds no run files yet"
-)
-def test_the_committed_paper_report_rebuilds_byte_for_byte(tmp_path):
-    committed = (PAPER / "summary.json").read_bytes()
-    clone = clone_of(PAPER, tmp_path / "paper", "docs/results/paper")
+@pytest.mark.parametrize("name", ["paper", "beyond"])
+def test_the_committed_reports_rebuild_byte_for_byte(tmp_path, name):
+    folder = ROOT / "docs" / "results" / name
+    if not (folder / "runs").is_dir():
+        pytest.skip(f"docs/results/{name} holds no run files yet")
+    committed = (folder / "summary.json").read_bytes()
+    clone = clone_of(folder, tmp_path / name, f"docs/results/{name}")
+    (clone / "summary.json").unlink()
     assert main(["report", str(clone), "--no-frames"]) == 0
     assert (clone / "summary.json").read_bytes() == committed
+    assert (clone / "report.md").read_text().count("## ") == (
+        folder / "report.md"
+    ).read_text().count("## ")
 
 
 def same_numbers(new, old, where=""):

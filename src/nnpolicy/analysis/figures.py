@@ -63,7 +63,7 @@ def draw_beyond(result: Beyond, folder: Path) -> Path:
         for row in group.rows:
             mean, low, high = row.curve
             iterations = np.arange(1, len(mean) + 1)
-            label = f"{row.comparison.variant} ({row.comparison.policy.upper()})"
+            label = f"{row.comparison.variant} ({row.comparison.policy_name})"
             axis.plot(iterations, mean, label=label)
             axis.fill_between(iterations, low, high, alpha=0.2)
         axis.set_title(f"{group.task}: {group.name}", fontsize=9)

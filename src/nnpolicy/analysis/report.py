@@ -263,7 +263,7 @@ def beyond_section(result: Beyond, image: str) -> str:
             )
             difference = "-" if row.difference is None else _signed_interval(row.difference, digits)
             lines.append(
-                f"| {row.comparison.variant} ({row.comparison.policy.upper()}) | "
+                f"| {row.comparison.variant} ({row.comparison.policy_name}) | "
                 f"{row.comparison.question} | {_interval(row.final, digits)} | {difference} | "
                 f"{first} | {row.train_steps:,.0f} | {_seconds(row.wall_s)} | "
                 f"{_interval(row.action_norm)} |"

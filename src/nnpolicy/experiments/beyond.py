@@ -7,6 +7,7 @@ that the difference is paired by seed. ``nnpolicy reproduce --only beyond`` runs
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,6 +40,11 @@ class Comparison:
     sticky: tuple[float, ...] = ()
     """Also evaluate the final policy with these sticky-action chances (as Table 1)."""
 
+    @property
+    def policy_name(self) -> str:
+        """``NN-1`` or ``NN-2``, as the report writes them."""
+        return _name(self.policy)
+
     def __post_init__(self) -> None:
         if self.measure not in MEASURES:
             raise NNPolicyError(
@@ -66,10 +72,14 @@ STICKY = (0.05, 0.25, 0.5)
 """Table 1's sticky-action chances, asked of the retrieval comparisons' final policies."""
 
 
+def _name(policy: str) -> str:
+    return policy.upper().replace("NN", "NN-")
+
+
 def _first_success(task: str, policy: str, iterations: int) -> tuple[Comparison, ...]:
     group = "the first success"
     return (
-        Comparison(group, task, policy, PAPER, f"the paper's {policy.upper()}", iterations),
+        Comparison(group, task, policy, PAPER, f"the paper's {_name(policy)}", iterations),
         Comparison(
             group,
             task,
@@ -123,13 +133,13 @@ def _climbing(task: str, tau: float, k: int, iterations: int) -> tuple[Compariso
 def _retrieval(
     policy: str, iterations: int, options: dict[str, tuple[str, dict[str, Any]]]
 ) -> tuple[Comparison, ...]:
-    group = f"{policy.upper()}'s retrieval under drift and sticky actions"
+    group = f"retrieval under drift and sticky actions, {_name(policy)}"
     return tuple(
         Comparison(
             group, "SparseReacher", policy, variant, text, iterations, overrides, sticky=STICKY
         )
         for variant, (text, overrides) in {
-            PAPER: (f"the paper's {policy.upper()}", {}),
+            PAPER: (f"the paper's {_name(policy)}", {}),
             **options,
         }.items()
     )
@@ -183,7 +193,8 @@ def check_comparisons(comparisons: tuple[Comparison, ...]) -> None:
 
 def slug(group: str) -> str:
     """A group's name as a folder name (``the first success``: ``first-success``)."""
-    return group.removeprefix("the ").removeprefix("a ").replace(" ", "-")
+    words = group.removeprefix("the ").removeprefix("a ").lower()
+    return re.sub(r"[^a-z0-9]+", "-", words).strip("-")
 
 
 def run_name(comparison: Comparison, seed: int) -> str:
