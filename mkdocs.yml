@@ -8,6 +8,7 @@ hooks:
 exclude_docs: |
   /results/paper/runs/
   /results/ablations/runs/
+  /results/beyond/runs/
   /results/probe/*/runs/
 theme:
   name: material
@@ -26,6 +27,7 @@ nav:
   - Results: results.md
   - The full report: results/paper/report.md
   - The ablation study: results/ablations/ablations.md
+  - Beyond the paper: results/beyond/report.md
   - Exploration before learning: results/exploration.md
   - Difficulty cards of benchmark tasks: results/probe/suite.md
   - Published returns of parametric agents: results/probe/published-returns.md

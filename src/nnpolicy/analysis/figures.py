@@ -66,7 +66,7 @@ def draw_beyond(result: Beyond, folder: Path) -> Path:
             label = f"{row.comparison.variant} ({row.comparison.policy_name})"
             axis.plot(iterations, mean, label=label)
             axis.fill_between(iterations, low, high, alpha=0.2)
-        axis.set_title(f"{group.task}: {group.name}", fontsize=9)
+        axis.set_title(f"{group.task}\n{group.name}", fontsize=8)
         axis.xaxis.set_major_locator(MaxNLocator(integer=True))
         axis.set_xlabel("iteration")
         axis.set_ylabel(f"evaluation {group.measure}")

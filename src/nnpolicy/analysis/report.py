@@ -337,7 +337,8 @@ def write(
         + "\n"
     )
     header = [
-        "# nnpolicy: the paper's experiments, reproduced",
+        "# nnpolicy: "
+        + ("the paper's experiments, reproduced" if gathered.records else "beyond the paper"),
         "",
         f"Produced by `{command}` ({scale_name} scale, seeds 0 to {seeds - 1}). Every number "
         "below is computed from the run folders under `runs/`; `summary.json` holds them "
