@@ -8,7 +8,6 @@ training environment steps and the wall-clock time of a run, the action norm.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -16,7 +15,6 @@ import numpy as np
 
 from nnpolicy.analysis.records import Record, Sweep
 from nnpolicy.analysis.stats import curve_band, final_value, mean_ci
-from nnpolicy.experiments.backends import STICKY_FILE
 from nnpolicy.experiments.beyond import MEASURES, PAPER, Comparison, comparison_of, listed_order
 from nnpolicy.experiments.suite import RunRequest
 
@@ -81,14 +79,18 @@ def beyond(sweep: Sweep) -> Beyond | None:
             continue
         paper_comparison = settings[PAPER][0]
         column = MEASURES[paper_comparison.measure]
-        paper_finals = _finals(sweep, settings[PAPER][1], column)
         ordered = [PAPER, *(variant for variant in settings if variant != PAPER)]
         rows = []
-        for variant in ordered:
+        paper_finals: dict[int, float] = {}
+        for variant in ordered:  # the paper's first: the others are paired with its finals
             comparison, requests = settings[variant]
             requests = sorted(requests, key=lambda r: r.seed)
             metrics = [sweep.metrics(r) for r in requests]
-            finals = _finals(sweep, requests, column)
+            finals = {
+                r.seed: final_value(m, column) for r, m in zip(requests, metrics, strict=True)
+            }
+            if variant == PAPER:
+                paper_finals = finals
             setting = f"{name}: {variant}"
             final = _record(
                 task, variant, setting, f"final {paper_comparison.measure}", finals.values()
@@ -126,21 +128,11 @@ def beyond(sweep: Sweep) -> Beyond | None:
     return Beyond(groups, records)
 
 
-def _finals(sweep: Sweep, requests: list[RunRequest], column: str) -> dict[int, float]:
-    return {r.seed: final_value(sweep.metrics(r), column) for r in requests}
-
-
 def _sticky(
     sweep: Sweep, requests: list[RunRequest], task: str, variant: str, setting: str
 ) -> dict[float, Record]:
     """Per sticky chance, the final policies' success over the seeds that evaluated it."""
-    evaluations = []
-    for request in requests:
-        path = sweep.runs / request.name / STICKY_FILE
-        if request.sticky and path.is_file():
-            evaluations.append(
-                {e["sticky"]: e["success_rate"] for e in json.loads(path.read_text())}
-            )
+    evaluations = [rates for r in requests if (rates := sweep.sticky_rates(r)) is not None]
     levels = sorted({level for e in evaluations for level in e})
     return {
         level: _record(

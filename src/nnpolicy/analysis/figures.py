@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
@@ -26,60 +27,61 @@ FRAMES_PREFIX = "frames_"
 """Frame strips are ``frames_<task>.png``."""
 
 
-def draw_fig2(fig2: Fig2, folder: Path) -> Path:
-    """Success curves with their bands, one panel per task."""
-    columns = min(3, len(fig2.tasks))
-    rows_of_plots = math.ceil(len(fig2.tasks) / columns)
+def _panels(count: int) -> tuple[Figure, list[Axes]]:
+    """A figure of ``count`` panels, three to a row, the unused ones blank."""
+    columns = min(3, count)
+    rows_of_plots = math.ceil(count / columns)
     figure = Figure(figsize=(4.2 * columns, 3.2 * rows_of_plots))
-    axes = figure.subplots(rows_of_plots, columns, squeeze=False)
-    for axis, task in zip(axes.flat, fig2.tasks, strict=False):
-        for curve in fig2.curves[task]:
-            iterations = np.arange(1, len(curve.mean) + 1)
-            axis.plot(iterations, curve.mean, label=curve.variant)
-            axis.fill_between(iterations, curve.low, curve.high, alpha=0.2)
-        axis.set_title(task.removeprefix("Sparse"))
-        axis.xaxis.set_major_locator(MaxNLocator(integer=True))
-        axis.set_xlabel("iteration")
-        axis.set_ylabel("evaluation success")
-        axis.set_ylim(-0.02, 1.02)
-        axis.grid(alpha=0.3)
-        axis.legend(fontsize=7)
-    for axis in list(axes.flat)[len(fig2.tasks) :]:
+    axes = list(figure.subplots(rows_of_plots, columns, squeeze=False).flat)
+    for axis in axes[count:]:
         axis.axis("off")
+    return figure, axes[:count]
+
+
+def _band(axis: Axes, mean: np.ndarray, low: np.ndarray, high: np.ndarray, label: str) -> None:
+    """A curve over iterations with its band."""
+    iterations = np.arange(1, len(mean) + 1)
+    axis.plot(iterations, mean, label=label)
+    axis.fill_between(iterations, low, high, alpha=0.2)
+
+
+def _per_iteration(axis: Axes, ylabel: str, success: bool) -> None:
+    """Axes of a curve over iterations (success from 0 to 1)."""
+    axis.xaxis.set_major_locator(MaxNLocator(integer=True))
+    axis.set_xlabel("iteration")
+    axis.set_ylabel(ylabel)
+    if success:
+        axis.set_ylim(-0.02, 1.02)
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=7)
+
+
+def _save(figure: Figure, path: Path) -> Path:
     figure.tight_layout()
-    path = folder / FIG2_FILE
     figure.savefig(path, dpi=DPI)
     return path
+
+
+def draw_fig2(fig2: Fig2, folder: Path) -> Path:
+    """Success curves with their bands, one panel per task."""
+    figure, axes = _panels(len(fig2.tasks))
+    for axis, task in zip(axes, fig2.tasks, strict=True):
+        for curve in fig2.curves[task]:
+            _band(axis, curve.mean, curve.low, curve.high, curve.variant)
+        axis.set_title(task.removeprefix("Sparse"))
+        _per_iteration(axis, "evaluation success", success=True)
+    return _save(figure, folder / FIG2_FILE)
 
 
 def draw_beyond(result: Beyond, folder: Path) -> Path:
     """Each group's curves (the paper's variant and the others), one panel per group."""
-    count = len(result.groups)
-    columns = min(3, count)
-    rows_of_plots = math.ceil(count / columns)
-    figure = Figure(figsize=(4.2 * columns, 3.2 * rows_of_plots))
-    axes = figure.subplots(rows_of_plots, columns, squeeze=False)
-    for axis, group in zip(axes.flat, result.groups, strict=False):
+    figure, axes = _panels(len(result.groups))
+    for axis, group in zip(axes, result.groups, strict=True):
         for row in group.rows:
-            mean, low, high = row.curve
-            iterations = np.arange(1, len(mean) + 1)
-            label = f"{row.comparison.variant} ({row.comparison.policy_name})"
-            axis.plot(iterations, mean, label=label)
-            axis.fill_between(iterations, low, high, alpha=0.2)
+            _band(axis, *row.curve, f"{row.comparison.variant} ({row.comparison.policy_name})")
         axis.set_title(f"{group.task}\n{group.name}", fontsize=8)
-        axis.xaxis.set_major_locator(MaxNLocator(integer=True))
-        axis.set_xlabel("iteration")
-        axis.set_ylabel(f"evaluation {group.measure}")
-        if group.measure == "success":
-            axis.set_ylim(-0.02, 1.02)
-        axis.grid(alpha=0.3)
-        axis.legend(fontsize=7)
-    for axis in list(axes.flat)[count:]:
-        axis.axis("off")
-    figure.tight_layout()
-    path = folder / BEYOND_FILE
-    figure.savefig(path, dpi=DPI)
-    return path
+        _per_iteration(axis, f"evaluation {group.measure}", success=group.measure == "success")
+    return _save(figure, folder / BEYOND_FILE)
 
 
 def draw_fig3(fig3: Fig3, folder: Path) -> Path:
@@ -108,10 +110,7 @@ def draw_fig3(fig3: Fig3, folder: Path) -> Path:
     axis.set_xticks(np.arange(len(tasks)), tasks, fontsize=8)
     axis.set_ylabel("action norm / task's largest")
     axis.legend(fontsize=7)
-    figure.tight_layout()
-    path = folder / FIG3_FILE
-    figure.savefig(path, dpi=DPI)
-    return path
+    return _save(figure, folder / FIG3_FILE)
 
 
 def draw_fig4(fig4: Fig4, folder: Path) -> Path:
@@ -138,10 +137,7 @@ def draw_fig4(fig4: Fig4, folder: Path) -> Path:
         axis.set_ylabel("final average return")
         axis.grid(alpha=0.3)
         axis.legend(fontsize=7)
-    figure.tight_layout()
-    path = folder / FIG4_FILE
-    figure.savefig(path, dpi=DPI)
-    return path
+    return _save(figure, folder / FIG4_FILE)
 
 
 def draw_frame_strips(sweep: Sweep, requests: list[RunRequest], folder: Path) -> list[Path]:

@@ -97,6 +97,13 @@ class Sweep:
         """The run's metrics rows."""
         return read_metrics(self.runs / request.name)
 
+    def sticky_rates(self, request: RunRequest) -> dict[float, float] | None:
+        """The final policy's success per sticky-action chance (``sticky.json``), if evaluated."""
+        path = self.runs / request.name / STICKY_FILE
+        if not request.sticky or not path.is_file():
+            return None
+        return {e["sticky"]: e["success_rate"] for e in json.loads(path.read_text())}
+
     def of(self, experiment: str) -> list[RunRequest]:
         """The requests of one experiment, finished or not."""
         return [r for r in self.requests if r.experiment == experiment]
@@ -407,18 +414,11 @@ def table1(sweep: Sweep) -> Table1 | None:
     """Table 1 from the runs' ``sticky.json``; None when no run has one."""
     result = Table1([])
     for variant in ("nn1", "nn2"):
-        evaluations = []
-        for request in sweep.requests:
-            path = sweep.runs / request.name / STICKY_FILE
-            if (
-                request.experiment == "fig2"
-                and request.sticky
-                and request.variant == variant
-                and path.is_file()
-            ):
-                evaluations.append(
-                    {e["sticky"]: e["success_rate"] for e in json.loads(path.read_text())}
-                )
+        evaluations = [
+            rates
+            for request in sweep.of("fig2")
+            if request.variant == variant and (rates := sweep.sticky_rates(request)) is not None
+        ]
         if not evaluations:
             continue
         cells = [

@@ -76,6 +76,13 @@ def _diff(record: Record, digits: int = 2) -> str:
     return f"{record.mean - record.paper_value:+.{digits}f}"
 
 
+def _median_iteration(reached: list[float], runs: int) -> str:
+    """The median iteration over the seeds that reached it, and how many of ``runs`` did."""
+    if not reached:
+        return f"never (0/{runs})"
+    return f"{np.median(reached):.0f} ({len(reached)}/{runs} seeds)"
+
+
 def fig2_section(fig2: Fig2, image: str) -> str:
     """Fig. 2's text and table."""
     lines = [
@@ -85,14 +92,7 @@ def fig2_section(fig2: Fig2, image: str) -> str:
     ]
     for task in fig2.tasks:
         for curve in fig2.curves[task]:
-            reach = []
-            for level in REACH_LEVELS:
-                reached = curve.reached[level]
-                reach.append(
-                    f"{np.median(reached):.0f} ({len(reached)}/{curve.runs} seeds)"
-                    if reached
-                    else f"never (0/{curve.runs})"
-                )
+            reach = [_median_iteration(curve.reached[level], curve.runs) for level in REACH_LEVELS]
             final = curve.final
             gain = "-" if curve.gain is None else _signed_interval(curve.gain)
             flat = {None: "-", True: "yes", False: "no"}[curve.flat]
@@ -256,11 +256,7 @@ def beyond_section(result: Beyond, image: str) -> str:
         digits = 2 if group.measure == "success" else 1
         for row in group.rows:
             stored = [i for i in row.first_stored if not math.isnan(i)]
-            first = (
-                f"{np.median(stored):.0f} ({len(stored)}/{len(row.first_stored)} seeds)"
-                if stored
-                else f"never (0/{len(row.first_stored)})"
-            )
+            first = _median_iteration(stored, len(row.first_stored))
             difference = "-" if row.difference is None else _signed_interval(row.difference, digits)
             lines.append(
                 f"| {row.comparison.variant} ({row.comparison.policy_name}) | "

@@ -15,6 +15,8 @@ from typing import Any
 
 from nnpolicy.envs.registry import TASKS, TASKS_BY_NAME
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments import beyond
+from nnpolicy.experiments.beyond import check_comparisons
 from nnpolicy.policies import NNConfig
 from nnpolicy.validation import COUNT, POSITIVE, Field, field_problems
 
@@ -345,16 +347,14 @@ NO_PENALTY = {"Reacher": {"reward_control_weight": 0.0}, "HalfCheetah": {"ctrl_c
 
 def beyond_requests(scale: Scale) -> list[RunRequest]:
     """The runs of every comparison beyond the paper (``experiments.beyond``), per seed."""
-    from nnpolicy.experiments.beyond import COMPARISONS, check_comparisons, run_name
-
-    check_comparisons(COMPARISONS)
+    check_comparisons(beyond.COMPARISONS)
     requests = []
-    for comparison in COMPARISONS:
+    for comparison in beyond.COMPARISONS:
         iterations = min(comparison.iterations, scale.beyond_iterations or comparison.iterations)
         for seed in range(scale.seeds):
             requests.append(
                 RunRequest(
-                    name=run_name(comparison, seed),
+                    name=beyond.run_name(comparison, seed),
                     experiment="beyond",
                     task=comparison.task,
                     variant=comparison.variant,

@@ -80,22 +80,29 @@ def _generators(
     return tuple(np.random.default_rng(child) for child in children)  # type: ignore[return-value]
 
 
-def _hold_generator(seed: int, phase: int, iteration: int, number: int) -> np.random.Generator:
-    """An episode's fourth generator, for its exploration holds (the first three unchanged)."""
-    return np.random.default_rng(
-        np.random.SeedSequence([seed, phase, iteration, number]).spawn(4)[3]
-    )
-
-
-def episode_draw(seed: int, phase: int, iteration: int, number: int, which: int) -> float:
-    """A draw uniform on [0, 1) from an episode's generator number ``which`` (0-based).
+def _generator(
+    seed: int, phase: int, iteration: int, number: int, which: int
+) -> np.random.Generator:
+    """An episode's generator number ``which`` (0-based), the same however many are spawned.
 
     The first four are the reset, noise, random-action and hold generators; the fifth decides
     whether an exploring episode returns to the archive, the sixth whether it explores with
     the noise alone (``empty_buffer_share``). Each is its own, so none changes another's draws.
     """
     child = np.random.SeedSequence([seed, phase, iteration, number]).spawn(which + 1)[which]
-    return float(np.random.default_rng(child).random())
+    return np.random.default_rng(child)
+
+
+def _hold_generator(seed: int, phase: int, iteration: int, number: int) -> np.random.Generator:
+    """An episode's fourth generator, for its exploration holds (the first three unchanged)."""
+    return _generator(seed, phase, iteration, number, 3)
+
+
+def episode_draw(seed: int, phase: int, iteration: int, number: int, which: int) -> float:
+    """A draw uniform on [0, 1) from an episode's generator number ``which`` (see
+    ``_generator``).
+    """
+    return float(_generator(seed, phase, iteration, number, which).random())
 
 
 def reset_seed(seed: int, phase: int, iteration: int, number: int) -> int:
