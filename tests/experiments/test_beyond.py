@@ -33,10 +33,14 @@ def test_every_group_has_the_paper_s_variant_and_names_are_unique():
         assert request.config.seed == request.seed
         for field, value in comparison.overrides.items():
             assert getattr(request.config, field) == value
-    # the paper's variant is the defaults but for its threshold
+    # the paper's variant is the defaults but for the paper's own protocol (Fig. 4's tau, Cart
+    # Pole's action repeat), which every other variant of its group shares
+    papers = {(c.group, c.task): c for c in COMPARISONS if c.variant == PAPER}
     for comparison in COMPARISONS:
-        if comparison.variant == PAPER:
-            assert set(comparison.overrides) <= {"threshold"}
+        paper = papers[(comparison.group, comparison.task)]
+        assert set(paper.overrides) <= {"threshold", "action_repeat"}
+        repeat = paper.overrides.get("action_repeat", 1)
+        assert comparison.overrides.get("action_repeat", 1) == repeat
 
 
 def test_beyond_runs_only_when_asked_and_the_quick_scale_caps_its_iterations():

@@ -131,19 +131,53 @@ def _climbing(task: str, tau: float, k: int, iterations: int) -> tuple[Compariso
 
 
 def _retrieval(
-    policy: str, iterations: int, options: dict[str, tuple[str, dict[str, Any]]]
+    task: str,
+    policy: str,
+    iterations: int,
+    options: dict[str, tuple[str, dict[str, Any]]],
+    protocol: dict[str, Any] | None = None,
 ) -> tuple[Comparison, ...]:
+    """The paper's variant and each option on ``task``; ``protocol`` (an action repeat) is
+    shared by all of them, the paper's variant included.
+    """
     group = f"retrieval under drift and sticky actions, {_name(policy)}"
+    shared = protocol or {}
+    baseline = f"the paper's {_name(policy)}" + (
+        f", action repeat {shared['action_repeat']}" if "action_repeat" in shared else ""
+    )
     return tuple(
         Comparison(
-            group, "SparseReacher", policy, variant, text, iterations, overrides, sticky=STICKY
+            group, task, policy, variant, text, iterations, {**shared, **overrides}, sticky=STICKY
         )
-        for variant, (text, overrides) in {
-            PAPER: (f"the paper's {_name(policy)}", {}),
-            **options,
-        }.items()
+        for variant, (text, overrides) in {PAPER: (baseline, {}), **options}.items()
     )
 
+
+KEY_STD = {"key_scale": "std"}
+RELIABLE = (
+    "replay the most reliable of the 5 nearest episodes (optimistic counts)",
+    {"choose": "reliable"},
+)
+RELIABLE_PRUNED = (
+    "reliable, and episodes replayed 4 times or more that succeed in under half leave the buffer",
+    {"choose": "reliable", "prune_unreliable": 0.5},
+)
+NN2_OPTIONS: dict[str, tuple[str, dict[str, Any]]] = {
+    "key-std": ("each key dimension divided by its spread", KEY_STD),
+    "key-std-k3": (
+        "key-std, and the 3 nearest histories' actions weighted by inverse distance",
+        {**KEY_STD, "neighbours": 3},
+    ),
+    "key-std-k5-mean": (
+        "key-std, and the plain mean of the 5 nearest histories' actions",
+        {**KEY_STD, "neighbours": 5, "weighting": "uniform"},
+    ),
+    "key-std-decay": (
+        "key-std, and each older observation of the history weighted by half the newer's",
+        {**KEY_STD, "history_decay": 0.5},
+    ),
+}
+"""NN-2's retrieval options, each beside the paper's NN-2."""
 
 COMPARISONS: tuple[Comparison, ...] = (
     # the two tasks the paper's exploration never solves, then the three it does
@@ -155,6 +189,7 @@ COMPARISONS: tuple[Comparison, ...] = (
     *_climbing("DenseReacher", -33.5, 100, 100),
     *_climbing("DenseHalfCheetah", -124.0, 10, 10)[:2],  # NN-2 here costs an hour a seed
     *_retrieval(
+        "SparseReacher",
         "nn1",
         60,
         {
@@ -162,16 +197,38 @@ COMPARISONS: tuple[Comparison, ...] = (
                 "closed loop: re-retrieve any stored step once 5 away from the followed one",
                 {"replan_drift": 5.0},
             ),
-            "reliable": (
-                "replay the most reliable of the 5 nearest episodes (optimistic counts)",
-                {"choose": "reliable"},
+            "reliable": RELIABLE,
+            "reliable-pruned": RELIABLE_PRUNED,
+            "least-effort": (
+                "replay the one of smallest mean action norm among the 5 nearest episodes",
+                {"choose": "least-effort"},
+            ),
+            "replace-within": (
+                "a new success replaces the nearest stored one (within 0.05) of more effort",
+                {"replace_within": 0.05},
             ),
         },
     ),
+    *_retrieval("SparseReacher", "nn2", 30, NN2_OPTIONS),
     *_retrieval(
+        "SparseHalfCheetah",
+        "nn1",
+        10,
+        {
+            "replan-drift": (
+                "closed loop: re-retrieve any stored step once 1 away from the followed one",
+                {"replan_drift": 1.0},
+            ),
+            "reliable": RELIABLE,
+            "reliable-pruned": RELIABLE_PRUNED,
+        },
+    ),
+    *_retrieval(
+        "SparseCartpoleSwingup",
         "nn2",
-        30,
-        {"key-std": ("each key dimension divided by its spread", {"key_scale": "std"})},
+        40,
+        {k: NN2_OPTIONS[k] for k in ("key-std", "key-std-k3", "key-std-decay")},
+        {"action_repeat": 4},
     ),
 )
 """Every comparison of ``nnpolicy reproduce --only beyond``, in the report's order."""
