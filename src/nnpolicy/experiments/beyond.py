@@ -213,7 +213,7 @@ COMPARISONS: tuple[Comparison, ...] = (
     *_retrieval(
         "SparseHalfCheetah",
         "nn1",
-        10,
+        20,
         {
             "replan-drift": (
                 "closed loop: re-retrieve any stored step once 1 away from the followed one",
@@ -222,6 +222,13 @@ COMPARISONS: tuple[Comparison, ...] = (
             "reliable": RELIABLE,
             "reliable-pruned": RELIABLE_PRUNED,
         },
+    ),
+    *_retrieval(
+        "SparseCartpoleSwingup",
+        "nn1",
+        40,
+        {"reliable": RELIABLE, "reliable-pruned": RELIABLE_PRUNED},
+        {"action_repeat": 4},
     ),
     *_retrieval(
         "SparseCartpoleSwingup",
