@@ -176,6 +176,10 @@ NN2_OPTIONS: dict[str, tuple[str, dict[str, Any]]] = {
         "key-std, and each older observation of the history weighted by half the newer's",
         {**KEY_STD, "history_decay": 0.5},
     ),
+    "key-std-decay-k5-mean": (
+        "key-std-decay, and the plain mean of the 5 nearest histories' actions",
+        {**KEY_STD, "history_decay": 0.5, "neighbours": 5, "weighting": "uniform"},
+    ),
 }
 """NN-2's retrieval options, each beside the paper's NN-2."""
 
@@ -234,7 +238,18 @@ COMPARISONS: tuple[Comparison, ...] = (
         "SparseCartpoleSwingup",
         "nn2",
         40,
-        {k: NN2_OPTIONS[k] for k in ("key-std", "key-std-k3", "key-std-decay")},
+        {
+            **{k: NN2_OPTIONS[k] for k in ("key-std", "key-std-k3", "key-std-decay")},
+            "decay": (
+                "each older observation of the history weighted by half the newer's",
+                {"history_decay": 0.5},
+            ),
+            "history-1": ("the key is the current observation alone", {"history": 1}),
+            "ou-first": (
+                "while the buffer is empty: OU alone at sigma 1, dt 1, not uniform actions",
+                FIRST_SUCCESS,
+            ),
+        },
         {"action_repeat": 4},
     ),
 )
