@@ -60,6 +60,8 @@ FIRST_SUCCESS = {
 """While nothing is stored, explore with the OU process alone at full range and per-step theta
 (dt 1): of the processes ``nnpolicy explore`` measured, the one that reached Mountain Car's goal.
 Once an episode is stored, exploration is the paper's (OU at sigma 0.2, dt 0.01)."""
+OU_FIRST_TEXT = "while the buffer is empty: OU alone at sigma 1, dt 1, not uniform actions"
+"""What ``FIRST_SUCCESS`` changes, in the report's words."""
 MIXED = {**FIRST_SUCCESS, "empty_buffer_share": 0.5}
 """As ``FIRST_SUCCESS`` for half of the exploring episodes, the paper's uniform actions for the
 others: where uniform actions find the first success (Half-Cheetah), half of them still do."""
@@ -85,7 +87,7 @@ def _first_success(task: str, policy: str, iterations: int) -> tuple[Comparison,
             task,
             policy,
             "ou-first",
-            "while the buffer is empty: OU alone at sigma 1, dt 1, not uniform actions",
+            OU_FIRST_TEXT,
             iterations,
             FIRST_SUCCESS,
         ),
@@ -246,7 +248,7 @@ COMPARISONS: tuple[Comparison, ...] = (
             ),
             "history-1": ("the key is the current observation alone", {"history": 1}),
             "ou-first": (
-                "while the buffer is empty: OU alone at sigma 1, dt 1, not uniform actions",
+                OU_FIRST_TEXT,
                 FIRST_SUCCESS,
             ),
         },

@@ -16,7 +16,6 @@ from typing import Any
 from nnpolicy.envs.registry import TASKS, TASKS_BY_NAME
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import beyond
-from nnpolicy.experiments.beyond import check_comparisons
 from nnpolicy.policies import NNConfig
 from nnpolicy.validation import COUNT, POSITIVE, Field, field_problems
 
@@ -347,7 +346,7 @@ NO_PENALTY = {"Reacher": {"reward_control_weight": 0.0}, "HalfCheetah": {"ctrl_c
 
 def beyond_requests(scale: Scale) -> list[RunRequest]:
     """The runs of every comparison beyond the paper (``experiments.beyond``), per seed."""
-    check_comparisons(beyond.COMPARISONS)
+    beyond.check_comparisons(beyond.COMPARISONS)
     requests = []
     for comparison in beyond.COMPARISONS:
         iterations = min(comparison.iterations, scale.beyond_iterations or comparison.iterations)
