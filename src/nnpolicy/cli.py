@@ -235,6 +235,7 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
             ray_address=args.ray_address,
             command=command,
             force=args.force,
+            runs=tuple(part.strip() for part in args.runs.split(",") if part.strip()),
             on_plan=on_plan,
             on_start=on_start,
             on_done=on_done,
@@ -469,6 +470,12 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--ray-address", default=None, help="join this Ray cluster")
     reproduce.add_argument(
         "--force", action="store_true", help="discard runs in --out made with other settings"
+    )
+    reproduce.add_argument(
+        "--runs",
+        default="",
+        help="comma-separated shell patterns over run names (fig2/SparseHalfCheetah/nn2*): run "
+        "only those; the report still covers every run already in --out",
     )
     reproduce.set_defaults(func=cmd_reproduce)
     report = sub.add_parser(

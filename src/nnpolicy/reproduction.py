@@ -7,7 +7,7 @@ together, so that neither package imports the other's way round.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from nnpolicy.analysis.report import rebuild, write_report
@@ -29,6 +29,7 @@ def reproduce(
     command: str = "nnpolicy reproduce",
     scale: Scale | None = None,
     force: bool = False,
+    runs: Sequence[str] = (),
     frames: bool = True,
     on_plan: Callable[[list[RunRequest]], None] | None = None,
     on_start: Callable[[RunRequest], None] | None = None,
@@ -51,6 +52,7 @@ def reproduce(
         command=command,
         scale=scale,
         force=force,
+        runs=runs,
         on_plan=on_plan,
         on_start=on_start,
         on_done=on_done,

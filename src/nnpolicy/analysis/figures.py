@@ -148,12 +148,19 @@ def draw_frame_strips(sweep: Sweep, requests: list[RunRequest], folder: Path) ->
 
     paths = []
     for request in requests:
-        policy = NNPolicy.load(sweep.runs / request.name / CHECKPOINT)
+        checkpoint = sweep.runs / request.name / CHECKPOINT
+        strip = folder / f"{FRAMES_PREFIX}{request.task}.png"
+        if not checkpoint.is_file():
+            # an exported run has none: its strip, if the export copied one, stays as it was
+            if strip.is_file():
+                paths.append(strip)
+            continue
+        policy = NNPolicy.load(checkpoint)
         frames, success = episode_frames(policy, size=160)
         paths.append(
             write_strip(
                 frames,
-                folder / f"{FRAMES_PREFIX}{request.task}.png",
+                strip,
                 f"{request.task} {request.variant} seed 0, evaluation episode 0: "
                 f"{'success' if success else 'failure'}",
             )

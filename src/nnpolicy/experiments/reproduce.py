@@ -7,9 +7,10 @@ Nothing here writes the report: that is ``nnpolicy.analysis``'s, and
 from __future__ import annotations
 
 import dataclasses
+import fnmatch
 import json
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from nnpolicy.errors import NNPolicyError
@@ -87,12 +88,17 @@ def run_sweep(
     command: str = "nnpolicy reproduce",
     scale: Scale | None = None,
     force: bool = False,
+    runs: Sequence[str] = (),
     on_plan: Callable[[list[RunRequest]], None] | None = None,
     on_start: Callable[[RunRequest], None] | None = None,
     on_done: Callable[[RunRequest], None] | None = None,
     then: Callable[[Path], Path] | None = None,
 ) -> Path:
     """Run every run the chosen experiments need (skipping finished ones) into ``out``.
+
+    ``runs``, shell patterns over run names (``fig2/SparseHalfCheetah/nn2*``), runs only the
+    runs they match; the plan and the report still cover the whole sweep, so the others are
+    reported from the files already in ``out`` (missing ones are reported as missing).
 
     Returns ``then(out)``, called while the sweep's lock is still held so that no other
     command changes the runs in between (the report's writer, in ``nnpolicy.reproduction``),
@@ -116,12 +122,13 @@ def run_sweep(
     with locked(out):
         chosen = with_measured_thresholds(out, chosen, only)
         requests = paper_suite(chosen, only)
+        selected = select_runs(requests, runs)
         check_compatible(out, requests, force)
         write_plan(requests, out / PLAN_FILE)
         if on_plan is not None:
-            on_plan(requests)
+            on_plan(selected)
         run_requests(
-            requests,
+            selected,
             out / "runs",
             workers=workers,
             backend=backend,
@@ -132,6 +139,22 @@ def run_sweep(
         name = "custom" if scale is not None else ("quick" if quick else "full")
         write_json_atomic(out / "sweep.json", {"command": command, "scale": name})
         return then(out) if then is not None else out
+
+
+def select_runs(requests: list[RunRequest], patterns: Sequence[str]) -> list[RunRequest]:
+    """The requests whose names match one of ``patterns`` (all of them when there are none).
+
+    A pattern that matches no run is refused with an example of the names there are.
+    """
+    if not patterns:
+        return requests
+    unmatched = [p for p in patterns if not any(fnmatch.fnmatchcase(r.name, p) for r in requests)]
+    if unmatched:
+        raise NNPolicyError(
+            f"--runs {unmatched[0]!r} matches no run of this sweep; names look like "
+            f"{requests[0].name!r} (experiment/task/variant/seed, shell patterns allowed)"
+        )
+    return [r for r in requests if any(fnmatch.fnmatchcase(r.name, p) for p in patterns)]
 
 
 def check_sweep_out(folder: Path) -> None:

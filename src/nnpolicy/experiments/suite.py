@@ -25,6 +25,12 @@ PAPER_EXPERIMENTS = EXPERIMENTS[:4]
 STICKY_LEVELS = (0.0, 0.05, 0.25, 0.5)
 FIG2_TASKS = tuple(task.name for task in TASKS if task.paper_task)
 """The paper's five sparse tasks, in the order the registry (and every report) lists them."""
+GRAPH_SEARCH_TASKS = ("SparseHalfCheetah",)
+"""Fig. 2 tasks whose NN-2 runs search faiss's graph (``index="hnsw"``) from the first tuple on.
+
+On Half-Cheetah the inverted file that ``index="auto"`` switches to finds the exact nearest
+history for only about 78% of the states NN-2 meets, and NN-2 trained with it stays near 0.5;
+the graph finds it for 99% and its runs are compared with the paper's (docs/results.md)."""
 
 
 @dataclass(frozen=True)
@@ -270,6 +276,11 @@ def paper_suite(scale: Scale, only: tuple[str, ...] = PAPER_EXPERIMENTS) -> list
             variants.append(("nn2-repeat4", "nn2", {"action_repeat": 4}))
         if task == "SparseHalfCheetah":
             variants.append(("nn2-capped", "nn2", {"buffer_size": scale.capped_buffer}))
+        if task in GRAPH_SEARCH_TASKS:
+            variants = [
+                (variant, policy, {**overrides, "index": "hnsw"} if policy == "nn2" else overrides)
+                for variant, policy, overrides in variants
+            ]
         for variant, policy, overrides in variants:
             for seed in seeds:
                 sticky = STICKY_LEVELS if ("table1" in only and task == "SparseReacher") else ()
