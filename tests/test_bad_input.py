@@ -377,6 +377,12 @@ CLI_CASES = [
     ),
     ("seeds zero", ["reproduce", "--out", "s", "--seeds", "0"], None, "--seeds must be >= 1"),
     (
+        "runs unmatched",
+        ["reproduce", "--out", "s", "--only", "table1", "--runs", "fig9/*"],
+        None,
+        "--runs 'fig9/*' matches no run",
+    ),
+    (
         "scale missing",
         ["reproduce", "--out", "s", "--scale", "missing.json"],
         None,

@@ -228,3 +228,42 @@ def test_a_damaged_exploration_returns_file_is_named_not_used(tmp_path):
     with pytest.raises(NNPolicyError, match="list of returns"):
         measured_returns(tmp_path, ["DenseReacher"], 4)
     assert (tmp_path / RETURNS_FILE).read_text() == '{"DenseReacher": "many"}'  # left as found
+
+
+def test_a_sweep_on_an_exported_folder_runs_only_what_is_missing_or_named(tmp_path):
+    import shutil
+
+    sweep, exported, again = tmp_path / "sweep", tmp_path / "exported", tmp_path / "again"
+    reproduce(sweep, scale=TINY, only=("table1",), workers=1, frames=False)
+    reproduce(sweep, scale=TINY, only=("table1",), workers=1)  # films the best policies
+    assert main(["report", str(sweep), "--export", str(exported)]) == 0
+    shutil.copytree(exported, again)
+    stamps = {path: path.stat().st_mtime_ns for path in again.rglob("metrics.jsonl")}
+    # finished exported runs (no checkpoints) are kept, and their strip with them
+    report = reproduce(again, scale=TINY, only=("table1",), workers=1)
+    assert {path: path.stat().st_mtime_ns for path in again.rglob("metrics.jsonl")} == stamps
+    assert (again / "summary.json").read_text() == (exported / "summary.json").read_text()
+    assert "frames_SparseReacher.png" in report.read_text()
+    # a named run is run again; the others are left as they are
+    name = "fig2/SparseReacher/nn2/seed1"
+    shutil.rmtree(again / "runs" / name)
+    reproduce(again, scale=TINY, only=("table1",), workers=1, frames=False, runs=("*/nn2/seed1",))
+    rerun, first = again / "runs" / name, sweep / "runs" / name
+    assert metrics_without_time(rerun) == metrics_without_time(first)
+    assert (again / "runs" / name / "checkpoint").is_dir()
+    assert all(
+        path.stat().st_mtime_ns == stamp for path, stamp in stamps.items() if name not in str(path)
+    )
+    with pytest.raises(NNPolicyError, match="matches no run"):
+        reproduce(again, scale=TINY, only=("table1",), workers=1, runs=("fig2/Nothing*",))
+
+
+def test_half_cheetah_nn2_searches_the_graph_and_the_other_runs_as_before():
+    requests = paper_suite(FULL, only=NO_FIG4)
+    graph = {r.name for r in requests if r.config.index == "hnsw"}
+    assert graph == {
+        f"fig2/SparseHalfCheetah/{variant}/seed{seed}"
+        for variant in ("nn2", "nn2-capped")
+        for seed in range(5)
+    }
+    assert all(r.config.index == "auto" for r in requests if r.name not in graph)

@@ -150,7 +150,7 @@ def draw_frame_strips(sweep: Sweep, requests: list[RunRequest], folder: Path) ->
     for request in requests:
         checkpoint = sweep.runs / request.name / CHECKPOINT
         strip = folder / f"{FRAMES_PREFIX}{request.task}.png"
-        if not checkpoint.is_file():
+        if not checkpoint.exists():
             # an exported run has none: its strip, if the export copied one, stays as it was
             if strip.is_file():
                 paths.append(strip)

@@ -45,8 +45,10 @@ def limit_threads() -> None:
 def is_done(request: RunRequest, folder: Path, *, checkpoint: bool = True) -> bool:
     """Whether the run's folder holds everything the request asks for.
 
-    ``checkpoint=False`` judges by the plain files alone (the metrics rows), as an exported
-    sweep without checkpoints must be judged.
+    A run with a checkpoint is judged by it; one without (an exported run: configs and metrics
+    only) by its metrics rows, so that a sweep started on an exported folder runs only what is
+    missing from it. ``checkpoint=False`` judges by the plain files alone even when a
+    checkpoint is there.
     """
     if request.policy == "ppo":
         return read_result(folder) is not None
@@ -54,7 +56,7 @@ def is_done(request: RunRequest, folder: Path, *, checkpoint: bool = True) -> bo
         return False
     if request.search_check and not (folder / SEARCH_FILE).is_file():
         return False
-    if checkpoint:
+    if checkpoint and (folder / CHECKPOINT).exists():
         return is_finished(folder, request.iterations)
     return folder.is_dir() and len(read_metrics(folder)) >= request.iterations
 

@@ -118,6 +118,8 @@ def run_sweep(
 
         require_baselines()
     check_sweep_out(out)
+    if runs and not ("fig4" in only and chosen.tau_quantiles):
+        select_runs(paper_suite(chosen, only), runs)  # a bad pattern, refused before any file
     out.mkdir(parents=True, exist_ok=True)
     with locked(out):
         chosen = with_measured_thresholds(out, chosen, only)
