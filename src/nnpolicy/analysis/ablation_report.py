@@ -156,7 +156,8 @@ def write_diagnoses(out: Path, study: Study) -> list[Path]:
     """Diagnose the final policy of each default run of seed 0 (needs its checkpoint).
 
     Writes the summary (``diagnoses/NAME.json``) and the figure (``figures/NAME.png``) that
-    ``write_study_report`` shows; a copy of the study without checkpoints keeps them as files.
+    ``write_study_report`` shows; a copy of the study without checkpoints keeps them as files,
+    and a run without its checkpoint (an exported one) keeps the diagnosis it has.
     """
     from nnpolicy.analysis.diagnostics import diagnose, plot_diagnosis
     from nnpolicy.experiments.run_folder import CHECKPOINT
@@ -166,7 +167,10 @@ def write_diagnoses(out: Path, study: Study) -> list[Path]:
     for request in study_requests(study):
         if request.seed != 0 or not request.variant.endswith("/default"):
             continue
-        policy = NNPolicy.load(out / "runs" / request.name / CHECKPOINT)
+        checkpoint = out / "runs" / request.name / CHECKPOINT
+        if not checkpoint.exists():
+            continue
+        policy = NNPolicy.load(checkpoint)
         if len(policy.index) == 0:
             continue  # nothing was ever stored: no retrieval to diagnose
         diagnosis = diagnose(policy, DIAGNOSIS_EPISODES)

@@ -107,9 +107,19 @@ ABLATIONS: tuple[Ablation, ...] = (
         "SparseHalfCheetah",
         "nn2",
         "default",
-        "the protocol as reproduced; each final policy evaluated with both searches",
+        "the protocol as first reproduced (`--index auto`: exact search below 10,000 tuples, "
+        "the inverted file above); each final policy evaluated with both searches",
         search_check=True,
         seeds=3,  # about 35 s an iteration and 10 minutes of exact search per seed on one core
+    ),
+    Ablation(
+        "SparseHalfCheetah",
+        "nn2",
+        "hnsw",
+        "trained and evaluated with faiss's graph index from the first tuple on (`--index "
+        "hnsw`), as the reproduction now runs it",
+        {"index": "hnsw"},
+        seeds=3,
     ),
     Ablation(
         "SparseCartpoleSwingup",

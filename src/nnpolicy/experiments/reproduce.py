@@ -139,8 +139,24 @@ def run_sweep(
             on_done=on_done,
         )
         name = "custom" if scale is not None else ("quick" if quick else "full")
-        write_json_atomic(out / "sweep.json", {"command": command, "scale": name})
+        write_json_atomic(
+            out / "sweep.json", {"command": _recorded(out, command, runs), "scale": name}
+        )
         return then(out) if then is not None else out
+
+
+def _recorded(out: Path, command: str, runs: Sequence[str]) -> str:
+    """The command line that made the sweep: a run of chosen runs follows the one before it.
+
+    Without ``runs`` a command makes (or finishes) the whole sweep and replaces the record.
+    """
+    try:
+        before = json.loads((out / "sweep.json").read_text()).get("command")
+    except (OSError, json.JSONDecodeError, AttributeError):
+        before = None
+    if not runs or not isinstance(before, str) or before.endswith(command):
+        return command
+    return f"{before} && {command}"
 
 
 def select_runs(requests: list[RunRequest], patterns: Sequence[str]) -> list[RunRequest]:
