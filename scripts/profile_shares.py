@@ -12,7 +12,9 @@ its innermost frame that belongs to one, looked for from the leaf outwards:
   learning     torch and Stable-Baselines3 (PPO's gradient steps)
   nnpolicy     the rest of nnpolicy's own Python: the protocol, noise, keys, the buffer
   other        everything else (numpy called from outside these, the interpreter, files)
-Prints one row per file: samples and the share of each component.
+Prints one row per file: samples and the share of each component; ``--functions N`` also
+prints, per file, the N nnpolicy functions that most samples are inside (each sample counted for
+the innermost nnpolicy function of its stack, lines of one function together).
 """
 
 from __future__ import annotations
@@ -54,6 +56,18 @@ def shares(path: Path) -> dict[str, float | int]:
     return row
 
 
+def functions(path: Path) -> Counter[str]:
+    """Samples per innermost nnpolicy function (``Class.method (file)``), from ``path``."""
+    counts: Counter[str] = Counter()
+    for line in path.read_text().splitlines():
+        stack, _, number = line.rpartition(" ")
+        ours = [frame for frame in stack.split(";") if "nnpolicy/" in frame]
+        if ours:
+            function, _, place = ours[-1].partition(" (")
+            counts[f"{function} ({place.rsplit(':', 1)[0]})"] += int(number)
+    return counts
+
+
 def main() -> None:
     """Print the table."""
     parser = argparse.ArgumentParser(
@@ -61,6 +75,9 @@ def main() -> None:
     )
     parser.add_argument("files", nargs="+", type=Path)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--functions", type=int, default=0, help="also the N nnpolicy functions most sampled"
+    )
     args = parser.parse_args()
     rows = {path.stem: shares(path) for path in args.files}
     if args.json:
@@ -70,6 +87,12 @@ def main() -> None:
     for name, row in rows.items():
         cells = " ".join(f"{row[n]:10.1%}" for n in NAMES)
         print(f"{name:48s} {row['samples']:7d} {cells}")
+    for path in args.files if args.functions else ():
+        counts = functions(path)
+        total = int(shares(path)["samples"])
+        print(f"\n{path.stem}: the {args.functions} nnpolicy functions most sampled")
+        for function, number in counts.most_common(args.functions):
+            print(f"  {number / total:6.1%}  {function}")
 
 
 if __name__ == "__main__":
