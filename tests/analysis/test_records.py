@@ -157,3 +157,24 @@ def test_the_summary_order_and_the_policies_to_film(tmp_path):
     assert gathered.fig3 is None and gathered.fig4 is None and gathered.table1 is None
     assert gathered.records == gathered.fig2.records
     assert best_final_policies(sweep) == [requests[1]]
+
+
+def test_run_clocks_sum_the_finished_runs_own_time_per_setting(tmp_path):
+    from nnpolicy.analysis.records import run_clocks
+
+    runs = [request("fig2", "SparseReacher", "nn1", seed) for seed in range(3)]
+    for req, rows in zip(runs, (4, 4, 2), strict=True):
+        folder = write_run(tmp_path, req, [0.5] * rows)
+        lines = [json.loads(line) for line in (folder / "metrics.jsonl").read_text().splitlines()]
+        for line in lines:
+            line["wall_time_s"] = 30.0
+        (folder / "metrics.jsonl").write_text("".join(json.dumps(line) + "\n" for line in lines))
+    ppo = request("fig3", "Reacher", "ppo-penalty", 0, policy="ppo", ppo_steps=10)
+    (tmp_path / "runs" / ppo.name).mkdir(parents=True)
+    (tmp_path / "runs" / ppo.name / "result.json").write_text(json.dumps({"wall_time_s": 90.0}))
+    clocks = run_clocks(Sweep(tmp_path, [*runs, ppo]))
+    # the unfinished third run (2 of 4 iterations) is left out
+    assert clocks == {
+        ("fig2", "SparseReacher", "nn1"): 240.0,
+        ("fig3", "Reacher", "ppo-penalty"): 90.0,
+    }

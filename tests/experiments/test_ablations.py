@@ -116,3 +116,16 @@ def test_a_search_check_evaluates_the_final_policy_with_both_searches(tmp_path, 
         assert check["exact"] == check["approximate"]
     (folder / SEARCH_FILE).unlink()
     assert not is_done(request, folder)  # a missing check is work left to do
+
+
+def test_the_studys_graph_runs_are_the_reproductions_own_half_cheetah_runs():
+    """Same settings, same seeds, so the same runs: the study took them from the reproduction."""
+    paper = COMMITTED.parent / "paper" / "runs" / "fig2" / "SparseHalfCheetah" / "nn2"
+    for seed in range(3):
+        ours = COMMITTED / "runs" / f"ablation/SparseHalfCheetah/nn2/hnsw/seed{seed}"
+        theirs = paper / f"seed{seed}"
+        assert json.loads((ours / "config.json").read_text()) == json.loads(
+            (theirs / "config.json").read_text()
+        )
+        assert read_metrics(ours) == read_metrics(theirs)
+        assert json.loads((ours / "config.json").read_text())["config"]["index"] == "hnsw"

@@ -453,6 +453,27 @@ def best_final_policies(sweep: Sweep) -> list[RunRequest]:
     return [best[task][1] for task in sorted(best, key=task_order)]
 
 
+# ----- time ----------------------------------------------------------------------------------
+def run_clocks(sweep: Sweep) -> dict[tuple[str, str, str], float]:
+    """Seconds per (experiment, task, variant), summed over its finished runs' own clocks.
+
+    An NN run's clock is the sum of its iterations' ``wall_time_s``, a PPO run's its training
+    time; sticky-action and search-check evaluations are not timed. Plan order.
+    """
+    seconds: dict[tuple[str, str, str], float] = {}
+    for request in sweep.requests:
+        if not sweep.finished(request):
+            continue
+        if request.policy == "ppo":
+            result = read_result(sweep.runs / request.name) or {}
+            spent = float(result.get("wall_time_s", 0.0))
+        else:
+            spent = float(sum(row.get("wall_time_s", 0.0) for row in sweep.metrics(request)))
+        key = (request.experiment, request.task, request.variant)
+        seconds[key] = seconds.get(key, 0.0) + spent
+    return seconds
+
+
 # ----- all of them ---------------------------------------------------------------------------
 @dataclass
 class Gathered:

@@ -29,6 +29,7 @@ from nnpolicy.analysis.records import (
     Table1,
     best_final_policies,
     gather,
+    run_clocks,
     task_order,
 )
 from nnpolicy.analysis.stats import FINAL_ITERATIONS, FLAT_GAIN, FLAT_WINDOW
@@ -343,11 +344,29 @@ def write(
         f"- Machine: {platform.platform()}, {platform.machine()}, "
         f"{os.cpu_count() or 1} CPUs, Python {platform.python_version()}",
         "- Versions: " + ", ".join(f"{name} {_version(name)}" for name in PACKAGES),
+        *_time_line(run_clocks(sweep)),
         "",
     ]
     path = root / "report.md"
     path.write_text("\n".join(header) + "\n" + "\n".join(sections))
     return path
+
+
+def _time_line(seconds: dict[tuple[str, str, str], float]) -> list[str]:
+    """The report's line on what the runs cost, by their own clocks, in minutes of one core."""
+    if not seconds:
+        return []
+    by_experiment: dict[str, float] = {}
+    for (experiment, _, _), spent in seconds.items():
+        by_experiment[experiment] = by_experiment.get(experiment, 0.0) + spent
+    parts = ", ".join(f"{name} {spent / 60:.0f}" for name, spent in by_experiment.items())
+    costliest = sorted(seconds.items(), key=lambda item: -item[1])[:3]
+    named = ", ".join(f"{key[1]} {key[2]} {spent / 60:.0f}" for key, spent in costliest)
+    total = sum(seconds.values()) / 60
+    return [
+        f"- Time: the finished runs' own clocks (NN iterations, PPO's training) add up to "
+        f"{total:.0f} minutes of one core ({parts}; the costliest settings: {named})"
+    ]
 
 
 def _version(package: str) -> str:
