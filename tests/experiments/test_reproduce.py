@@ -206,7 +206,7 @@ def test_the_full_sweep_trains_ppo_on_all_five_tasks_and_sets_iterations_per_var
     assert {r.seed for r in requests if r.policy == "ppo"} == {0, 1, 2}
     by_name = {r.name: r for r in requests}
     assert by_name["fig2/SparseHalfCheetah/nn1/seed0"].iterations == 40
-    assert by_name["fig2/SparseHalfCheetah/nn2/seed0"].iterations == 15
+    assert by_name["fig2/SparseHalfCheetah/nn2/seed0"].iterations == 20
 
 
 def test_a_scale_with_an_unknown_task_or_quantile_is_refused():

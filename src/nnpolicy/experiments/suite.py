@@ -153,7 +153,7 @@ FULL = Scale(
     iterations={
         "SparseReacher": 60,
         "SparseReacher/nn1": 100,
-        "SparseHalfCheetah": 15,
+        "SparseHalfCheetah": 20,
         "SparseHalfCheetah/nn1": 40,
         "SparseCartpoleSwingup": 20,
         "SparseCartpoleSwingup/nn2-repeat4": 40,
