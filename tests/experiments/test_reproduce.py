@@ -206,7 +206,8 @@ def test_the_full_sweep_trains_ppo_on_all_five_tasks_and_sets_iterations_per_var
     assert {r.seed for r in requests if r.policy == "ppo"} == {0, 1, 2}
     by_name = {r.name: r for r in requests}
     assert by_name["fig2/SparseHalfCheetah/nn1/seed0"].iterations == 40
-    assert by_name["fig2/SparseHalfCheetah/nn2/seed0"].iterations == 20
+    assert by_name["fig2/SparseHalfCheetah/nn2/seed0"].iterations == 25
+    assert by_name["fig2/SparseHalfCheetah/nn2-capped/seed0"].iterations == 20
 
 
 def test_a_scale_with_an_unknown_task_or_quantile_is_refused():
@@ -262,6 +263,16 @@ def test_a_sweep_on_an_exported_folder_runs_only_what_is_missing_or_named(tmp_pa
     assert (again / "runs" / name / "checkpoint").is_dir()
     recorded = json.loads((again / "sweep.json").read_text())["command"]
     assert recorded == f"nnpolicy reproduce && {command}"  # the whole history
+    reproduce(
+        again,
+        scale=TINY,
+        only=("table1",),
+        workers=1,
+        frames=False,
+        runs=("*/nn2/seed1",),
+        command=command,
+    )
+    assert json.loads((again / "sweep.json").read_text())["command"] == recorded  # once
     assert all(
         path.stat().st_mtime_ns == stamp for path, stamp in stamps.items() if name not in str(path)
     )

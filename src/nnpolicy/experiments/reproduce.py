@@ -154,8 +154,10 @@ def _recorded(out: Path, command: str, runs: Sequence[str]) -> str:
         before = json.loads((out / "sweep.json").read_text()).get("command")
     except (OSError, json.JSONDecodeError, AttributeError):
         before = None
-    if not runs or not isinstance(before, str) or before.endswith(command):
+    if not runs or not isinstance(before, str):
         return command
+    if before.endswith(command):  # the same command again (finishing or extending its runs)
+        return before
     return f"{before} && {command}"
 
 

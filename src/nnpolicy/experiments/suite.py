@@ -155,6 +155,7 @@ FULL = Scale(
         "SparseReacher/nn1": 100,
         "SparseHalfCheetah": 20,
         "SparseHalfCheetah/nn1": 40,
+        "SparseHalfCheetah/nn2": 25,
         "SparseCartpoleSwingup": 20,
         "SparseCartpoleSwingup/nn2-repeat4": 40,
         "SparseDoublePendulum": 15,
