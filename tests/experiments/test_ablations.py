@@ -39,6 +39,7 @@ def test_a_small_study_end_to_end(tmp_path):
         ablations=(
             Ablation("PointMass", "nn1", "default", "the defaults", iterations=4),
             Ablation("PointMass", "nn1", "gaussian", "Gaussian noise", {"noise": "gaussian"}),
+            Ablation("PointMass", "nn1", "dt1", "OU with dt 1", {"ou_dt": 1.0}, iterations=5),
         ),
         train_episodes=30,
         eval_episodes=10,
@@ -46,7 +47,7 @@ def test_a_small_study_end_to_end(tmp_path):
     with pytest.raises(NNPolicyError, match="no finished default run"):
         write_study_report(tmp_path, study, "test")
     requests = run_study(tmp_path, study, workers=1)
-    assert len(requests) == 4
+    assert len(requests) == 6
     # a plan written before a setting existed still matches: the setting reads as its default
     plan = json.loads((tmp_path / "plan.json").read_text())
     for record in plan:
@@ -57,6 +58,7 @@ def test_a_small_study_end_to_end(tmp_path):
     report = write_study_report(tmp_path, study, "nnpolicy ablate --test").read_text()
     assert "**Diagnosis** of the default run of seed 0" in report
     assert "The default ran on to iteration 4" in report
+    assert "Some variants ran on (dt1 to iteration 5)" in report
     assert "| gaussian | Gaussian noise |" in report
     assert (tmp_path / "figures" / "ablation_PointMass_nn1.png").is_file()
     exported = export_study(tmp_path, tmp_path / "exported", study, "cmd")

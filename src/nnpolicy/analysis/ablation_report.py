@@ -85,7 +85,7 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
             (task, policy if repeat == 1 else f"{policy}-repeat{repeat}")
         )
         length = study.iterations[(task, policy)]  # where every variant is compared
-        longest = max(len(c) for runs in curves.values() for c in runs)
+        longest = {variant: max(len(c) for c in runs) for variant, runs in curves.items()}
         seeds = len(curves["default"])
         lines += [
             f"## {task}, {policy.upper()} ({length} iterations"
@@ -95,10 +95,19 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
             f"The paper: {paper[0]:.2f} ({paper[1]})." if paper else "",
             "",
         ]
-        if longest > length:
+        longer = {v: n for v, n in longest.items() if v != "default" and n > length}
+        if longer:
+            named = ", ".join(f"{variant} to iteration {n}" for variant, n in longer.items())
+            lines += [
+                f"Some variants ran on ({named}); *final*, *vs default* and *best* compare them "
+                f"at iteration {length} too, *gain* and *flat* read each run's whole curve.",
+                "",
+            ]
+        if longest["default"] > length:
             at_end = [final_value_of(curve) for curve in curves["default"]]
             lines += [
-                f"The default ran on to iteration {longest}, to see where its curve flattens "
+                f"The default ran on to iteration {longest['default']}, to see where its curve "
+                "flattens "
                 f"(its final there: {_interval(at_end)}); *final*, *vs default* and *best* "
                 f"compare every variant at iteration {length}, *gain* and *flat* read each "
                 "run's whole curve.",
