@@ -1,7 +1,7 @@
 """Does NN-2 fail by following what its stored episodes did after they had succeeded?
 
 Usage: python scripts/until_success.py RUN [RUN ...] [--episodes N] [--pitch-dimension D]
-       [--json]
+       [--workers N] [--json]
 
 An episode enters NN-2's buffer whole once its return reaches tau, so the tuples it stores after
 that step were never selected by the threshold: on Sparse Half-Cheetah (reward 1 on every step
@@ -13,13 +13,16 @@ which their episode's return reached tau (in faiss's graph, as ``--index hnsw`` 
 the same weighted keys). With ``--pitch-dimension D`` (Half-Cheetah: 1, the torso's pitch) it
 also gives the share of steps spent with |observation D| > pi/2 (on its back) by outcome, and
 among the stored tuples. Prints per run and, over runs, the mean success of each with a 95%
-bootstrap interval and their difference paired by run.
+bootstrap interval and their difference paired by run. ``--workers N`` studies N runs at a
+time, each on one thread (the numbers do not depend on it).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -107,10 +110,23 @@ def main() -> None:
     parser.add_argument("runs", nargs="+", type=Path, help="run folders of NN-2 policies")
     parser.add_argument("--episodes", type=int, default=100, help="evaluation episodes")
     parser.add_argument("--pitch-dimension", type=int, default=None, help="an angle's index")
+    parser.add_argument("--workers", type=int, default=1, help="runs studied at a time")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    with threads.running():
-        per_run = [study(run, args.episodes, args.pitch_dimension) for run in args.runs]
+    if args.workers > 1:
+        os.environ[threads.FIXED] = "1"  # inherited by the workers: one thread each
+        with ProcessPoolExecutor(args.workers) as pool:
+            per_run = list(
+                pool.map(
+                    study,
+                    args.runs,
+                    [args.episodes] * len(args.runs),
+                    [args.pitch_dimension] * len(args.runs),
+                )
+            )
+    else:
+        with threads.running():
+            per_run = [study(run, args.episodes, args.pitch_dimension) for run in args.runs]
     full = [r["success_all"] for r in per_run]
     kept = [r["success_until_success"] for r in per_run]
     summary = {
