@@ -12,9 +12,9 @@ its own index, and retrieving only from the tuples stored up to and including th
 which their episode's return reached tau (in faiss's graph, as ``--index hnsw`` builds it, over
 the same weighted keys). With ``--pitch-dimension D`` (Half-Cheetah: 1, the torso's pitch) it
 also gives the share of steps spent with |observation D| > pi/2 (on its back) by outcome, and
-among the stored tuples. Prints per run and, over runs, the mean success of each with a 95%
-bootstrap interval and their difference paired by run. ``--workers N`` studies N runs at a
-time, each on one thread (the numbers do not depend on it).
+among the stored tuples: all, those kept, and those after their episode's success. Prints per
+run and, over runs, the mean success of each with a 95% bootstrap interval and their difference
+paired by run. ``--workers N`` studies N runs at a time, each on one thread.
 """
 
 from __future__ import annotations
@@ -99,6 +99,10 @@ def study(run: Path, episodes: int, pitch: int | None) -> dict[str, Any]:
             )
             stored = on_its_back(policy.buffer.observations, pitch)
             row["on_back_share_stored"] = float(stored.mean())
+            row["on_back_share_stored_kept"] = float(stored[kept].mean())
+            row["on_back_share_stored_after_success"] = (
+                float(stored[~kept].mean()) if (~kept).any() else None
+            )
     return row
 
 

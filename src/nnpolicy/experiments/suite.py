@@ -28,9 +28,9 @@ FIG2_TASKS = tuple(task.name for task in TASKS if task.paper_task)
 GRAPH_SEARCH_TASKS = ("SparseHalfCheetah",)
 """Fig. 2 tasks whose NN-2 runs search faiss's graph (``index="hnsw"``) from the first tuple on.
 
-On Half-Cheetah the inverted file that ``index="auto"`` switches to finds the exact nearest
-history for only about 78% of the states NN-2 meets, and NN-2 trained with it stays near 0.5;
-the graph finds it for 99% and its runs are compared with the paper's (docs/results.md)."""
+On Half-Cheetah, at a million tuples, the inverted file that ``index="auto"`` switches to finds
+the exact nearest history for about 78% of the states NN-2 meets and the graph for 99%; the
+graph is the closer stand-in for the paper's exact search (docs/results.md)."""
 
 
 @dataclass(frozen=True)
@@ -174,8 +174,8 @@ FULL = Scale(
     tau_episodes=500,
 )
 """The paper's experiments at the paper's 5 seeds. Iterations: past where the ablation study
-found each default's curve flat, or as far as the sweep's time allows (Reacher's NN-1 still
-gained at 60 and Half-Cheetah's NN-1 at 30; Half-Cheetah's NN-2 costs most)."""
+found each default's curve flat (Reacher's NN-1 still gained at 60 and Half-Cheetah's NN-1 at
+30), and Half-Cheetah's NN-2 until the reproduction's own curves were flat (25, capped 20)."""
 
 QUICK = Scale(
     seeds=2,
