@@ -276,6 +276,11 @@ def test_a_sweep_on_an_exported_folder_runs_only_what_is_missing_or_named(tmp_pa
     assert all(
         path.stat().st_mtime_ns == stamp for path, stamp in stamps.items() if name not in str(path)
     )
+    # runs of other settings that --runs leaves out are refused, even with --force: kept
+    other = dataclasses.replace(TINY, train_episodes=5)
+    with pytest.raises(NNPolicyError, match="that --runs does not name"):
+        reproduce(again, scale=other, only=("table1",), workers=1, runs=(name,), force=True)
+    assert metrics_without_time(again / "runs" / name) == metrics_without_time(first)
     with pytest.raises(NNPolicyError, match="matches no run"):
         reproduce(again, scale=TINY, only=("table1",), workers=1, runs=("fig2/Nothing*",))
 

@@ -47,8 +47,18 @@ TRAINING_FIELDS = ("env_id", "policy", "ppo_steps", "env_kwargs", "config")
 seed and their place, so asking for more iterations continues a run, and fewer reads its start."""
 
 
-def check_compatible(folder: Path, requests: list[RunRequest], force: bool) -> None:
-    """Refuse to mix a new sweep into a folder whose runs were made with other settings."""
+def check_compatible(
+    folder: Path,
+    requests: list[RunRequest],
+    force: bool,
+    selected: list[RunRequest] | None = None,
+) -> None:
+    """Refuse to mix a new sweep into a folder whose runs were made with other settings.
+
+    ``force`` discards those runs so that they are made again; with ``selected`` (the runs that
+    will be made) a run with other settings outside it is refused even then, since it would be
+    discarded and not made again.
+    """
     path = folder / PLAN_FILE
     if not path.is_file():
         return
@@ -67,6 +77,13 @@ def check_compatible(folder: Path, requests: list[RunRequest], force: bool) -> N
             old[request.name].get(key) != request_record(request)[key] for key in TRAINING_FIELDS
         )
     ]
+    chosen = {r.name for r in (selected if selected is not None else requests)}
+    left = [name for name in clashes if name not in chosen]
+    if left:
+        raise NNPolicyError(
+            f"{folder} holds {len(left)} runs made with other settings that --runs does not "
+            f"name (e.g. {left[0]}); name them in --runs too, or use another --out"
+        )
     if clashes and not force:
         raise NNPolicyError(
             f"{folder} holds a sweep made with other settings ({len(clashes)} runs differ, e.g. "
@@ -125,7 +142,7 @@ def run_sweep(
         chosen = with_measured_thresholds(out, chosen, only)
         requests = paper_suite(chosen, only)
         selected = select_runs(requests, runs)
-        check_compatible(out, requests, force)
+        check_compatible(out, requests, force, selected)
         write_plan(requests, out / PLAN_FILE)
         if on_plan is not None:
             on_plan(selected)
