@@ -1,17 +1,10 @@
 """scripts/profile_shares.py: components and functions of folded py-spy stacks."""
 
-import importlib.util
+import sys
 from pathlib import Path
 
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "profile_shares.py"
-
-
-def load():
-    spec = importlib.util.spec_from_file_location("profile_shares", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
+sys.path.insert(0, str(Path(__file__).parent))
+from script_files import load  # noqa: E402
 
 FOLDED = """\
 main (x.py:1);knn (nnpolicy/index/graph.py:101);search (faiss/swigfaiss.py:9) 6
@@ -22,7 +15,7 @@ main (x.py:1);sum (numpy/core.py:3) 1
 
 
 def test_samples_go_to_the_innermost_component_and_function(tmp_path):
-    shares = load()
+    shares = load("profile_shares")
     path = tmp_path / "run.folded"
     path.write_text(FOLDED)
     row = shares.shares(path)

@@ -1,7 +1,7 @@
 """scripts/until_success.py: which stored tuples come up to their episode's success, and the
 study of a saved NN-2 policy retrieving from those only."""
 
-import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -9,18 +9,12 @@ import numpy as np
 from nnpolicy.cli import main
 from nnpolicy.policies.buffer import Buffer
 
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "until_success.py"
-
-
-def load():
-    spec = importlib.util.spec_from_file_location("until_success", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+sys.path.insert(0, str(Path(__file__).parent))
+from script_files import load  # noqa: E402
 
 
 def test_tuples_up_to_and_including_the_step_that_reaches_tau_are_kept():
-    script = load()
+    script = load("until_success")
     buffer = Buffer(1, 1)
     steps = np.zeros((4, 1))
     buffer.add(steps, steps, np.array([0.0, 1.0, 1.0, 0.0]))  # reaches tau 1 at step 1
@@ -31,7 +25,7 @@ def test_tuples_up_to_and_including_the_step_that_reaches_tau_are_kept():
 
 
 def test_the_study_of_a_saved_nn2_policy(tmp_path):
-    script = load()
+    script = load("until_success")
     run = tmp_path / "run"
     args = [
         "train",

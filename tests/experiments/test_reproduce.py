@@ -249,29 +249,25 @@ def test_a_sweep_on_an_exported_folder_runs_only_what_is_missing_or_named(tmp_pa
     name = "fig2/SparseReacher/nn2/seed1"
     shutil.rmtree(again / "runs" / name)
     command = "nnpolicy reproduce --runs */nn2/seed1"
-    reproduce(
-        again,
-        scale=TINY,
-        only=("table1",),
-        workers=1,
-        frames=False,
-        runs=("*/nn2/seed1",),
-        command=command,
-    )
+
+    def run_named():
+        reproduce(
+            again,
+            scale=TINY,
+            only=("table1",),
+            workers=1,
+            frames=False,
+            runs=("*/nn2/seed1",),
+            command=command,
+        )
+
+    run_named()
     rerun, first = again / "runs" / name, sweep / "runs" / name
     assert metrics_without_time(rerun) == metrics_without_time(first)
     assert (again / "runs" / name / "checkpoint").is_dir()
     recorded = json.loads((again / "sweep.json").read_text())["command"]
     assert recorded == f"nnpolicy reproduce && {command}"  # the whole history
-    reproduce(
-        again,
-        scale=TINY,
-        only=("table1",),
-        workers=1,
-        frames=False,
-        runs=("*/nn2/seed1",),
-        command=command,
-    )
+    run_named()
     assert json.loads((again / "sweep.json").read_text())["command"] == recorded  # once
     assert all(
         path.stat().st_mtime_ns == stamp for path, stamp in stamps.items() if name not in str(path)
