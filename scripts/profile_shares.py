@@ -89,7 +89,7 @@ def main() -> None:
         print(f"{name:48s} {row['samples']:7d} {cells}")
     for path in args.files if args.functions else ():
         counts = functions(path)
-        total = int(shares(path)["samples"])
+        total = int(rows[path.stem]["samples"])
         print(f"\n{path.stem}: the {args.functions} nnpolicy functions most sampled")
         for function, number in counts.most_common(args.functions):
             print(f"  {number / total:6.1%}  {function}")

@@ -35,7 +35,7 @@ from nnpolicy.experiments.run_folder import CHECKPOINT
 from nnpolicy.index import HNSWIndex
 from nnpolicy.policies import NNPolicy
 from nnpolicy.policies.buffer import Buffer
-from nnpolicy.policies.protocol import evaluation_episodes
+from nnpolicy.policies.protocol import evaluation_episodes, succeeded
 
 
 def until_success(buffer: Buffer, tau: float) -> np.ndarray:
@@ -43,11 +43,8 @@ def until_success(buffer: Buffer, tau: float) -> np.ndarray:
 
     Its episode's success is the step at which the episode's return first reached ``tau``.
     """
-    starts = np.repeat(buffer.starts, buffer.lengths)
-    cumulative = np.cumsum(buffer.rewards)
-    before_episode = np.append(0.0, cumulative)[starts]
-    before_step = cumulative - buffer.rewards - before_episode
-    return np.asarray(before_step < tau)
+    totals = np.repeat(np.add.reduceat(buffer.rewards, buffer.starts), buffer.lengths)
+    return np.asarray(totals - buffer.returns_to_go() < tau)  # the return before each step
 
 
 class RowsIndex:
@@ -89,7 +86,7 @@ def study(run: Path, episodes: int, pitch: int | None) -> dict[str, Any]:
         if name == "until_success":
             policy.index = RowsIndex(keys, np.flatnonzero(kept))  # type: ignore[assignment]
         ran = evaluation_episodes(policy, episodes)
-        success = np.array([e.total_return >= tau for e in ran])
+        success = np.array([succeeded(e, tau, policy.config.success) for e in ran])
         row[f"success_{name}"] = float(success.mean())
         if pitch is not None and name == "all":
             back = np.array([on_its_back(e.observations, pitch).mean() for e in ran])

@@ -180,6 +180,11 @@ def cmd_plot(args: argparse.Namespace) -> None:
     console.print(f"wrote {out}")
 
 
+def _comma_list(text: str) -> tuple[str, ...]:
+    """The non-empty parts of a comma-separated option, stripped."""
+    return tuple(part.strip() for part in text.split(",") if part.strip())
+
+
 def cmd_reproduce(args: argparse.Namespace) -> None:
     """Run the paper's experiments and write the report."""
     import shlex
@@ -188,7 +193,7 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
     from nnpolicy.experiments.suite import scale_from_json
     from nnpolicy.reproduction import reproduce
 
-    only = tuple(part.strip() for part in args.only.split(",") if part.strip())
+    only = _comma_list(args.only)
     state = {"done": 0, "runs": 0}
     running: set[str] = set()
     started = time.perf_counter()
@@ -235,7 +240,7 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
             ray_address=args.ray_address,
             command=command,
             force=args.force,
-            runs=tuple(part.strip() for part in args.runs.split(",") if part.strip()),
+            runs=_comma_list(args.runs),
             on_plan=on_plan,
             on_start=on_start,
             on_done=on_done,

@@ -169,17 +169,17 @@ def write_diagnoses(out: Path, study: Study) -> list[Path]:
     and a run without its checkpoint (an exported one) keeps the diagnosis it has.
     """
     from nnpolicy.analysis.diagnostics import diagnose, plot_diagnosis
-    from nnpolicy.experiments.run_folder import CHECKPOINT
+    from nnpolicy.experiments.run_folder import CHECKPOINT, has_checkpoint
     from nnpolicy.policies import NNPolicy
 
     written = []
     for request in study_requests(study):
         if request.seed != 0 or not request.variant.endswith("/default"):
             continue
-        checkpoint = out / "runs" / request.name / CHECKPOINT
-        if not checkpoint.exists():
+        run = out / "runs" / request.name
+        if not has_checkpoint(run):
             continue
-        policy = NNPolicy.load(checkpoint)
+        policy = NNPolicy.load(run / CHECKPOINT)
         if len(policy.index) == 0:
             continue  # nothing was ever stored: no retrieval to diagnose
         diagnosis = diagnose(policy, DIAGNOSIS_EPISODES)

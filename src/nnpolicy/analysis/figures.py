@@ -143,19 +143,19 @@ def draw_fig4(fig4: Fig4, folder: Path) -> Path:
 def draw_frame_strips(sweep: Sweep, requests: list[RunRequest], folder: Path) -> list[Path]:
     """A strip of frames of evaluation episode 0 of each run's final policy (its checkpoint)."""
     from nnpolicy.analysis.frames import episode_frames, write_strip
-    from nnpolicy.experiments.run_folder import CHECKPOINT
+    from nnpolicy.experiments.run_folder import CHECKPOINT, has_checkpoint
     from nnpolicy.policies import NNPolicy
 
     paths = []
     for request in requests:
-        checkpoint = sweep.runs / request.name / CHECKPOINT
+        run = sweep.runs / request.name
         strip = folder / f"{FRAMES_PREFIX}{request.task}.png"
-        if not checkpoint.exists():
+        if not has_checkpoint(run):
             # an exported run has none: its strip, if the export copied one, stays as it was
             if strip.is_file():
                 paths.append(strip)
             continue
-        policy = NNPolicy.load(checkpoint)
+        policy = NNPolicy.load(run / CHECKPOINT)
         frames, success = episode_frames(policy, size=160)
         paths.append(
             write_strip(

@@ -21,6 +21,7 @@ from nnpolicy.experiments.run_folder import (
     CHECKPOINT,
     RunSpec,
     continue_training,
+    has_checkpoint,
     is_finished,
     open_run,
     read_metrics,
@@ -56,7 +57,7 @@ def is_done(request: RunRequest, folder: Path, *, checkpoint: bool = True) -> bo
         return False
     if request.search_check and not (folder / SEARCH_FILE).is_file():
         return False
-    if checkpoint and (folder / CHECKPOINT).exists():
+    if checkpoint and has_checkpoint(folder):
         return is_finished(folder, request.iterations)
     return folder.is_dir() and len(read_metrics(folder)) >= request.iterations
 

@@ -201,6 +201,11 @@ def write_metrics(folder: Path, rows: list[dict[str, float]]) -> None:
     write_text_atomic(folder / METRICS_CSV, _csv_view(rows))
 
 
+def has_checkpoint(folder: Path) -> bool:
+    """Whether ``folder`` holds a checkpoint (an exported run holds its plain files only)."""
+    return (folder / CHECKPOINT).exists()
+
+
 def is_finished(folder: Path, iterations: int = 0) -> bool:
     """Whether ``folder`` holds a run that did all its iterations, and at least ``iterations``."""
     try:
