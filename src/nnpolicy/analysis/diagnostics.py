@@ -27,7 +27,7 @@ from matplotlib.figure import Figure
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NNPolicy
 from nnpolicy.policies.nn2 import state_histories
-from nnpolicy.policies.protocol import evaluation_episodes
+from nnpolicy.policies.protocol import evaluation_episodes, succeeded
 from nnpolicy.validation import POSITIVE, check_value
 
 DRIFT_FRACTIONS = (0.1, 0.25, 0.5, 0.75, 1.0)
@@ -156,7 +156,7 @@ def _diagnose_nn1(policy: NNPolicy, ran: list[Any]) -> Diagnosis:
         drift = np.linalg.norm(episode.observations[:steps] - stored[:steps], axis=1)
         result.append(
             EpisodeDiagnosis(
-                success=episode.total_return >= threshold,
+                success=succeeded(episode, threshold, policy.config.success),
                 episode_return=episode.total_return,
                 key_distance=float(np.sqrt(max(float(distance), 0.0))),
                 neighbour_return=float(totals[neighbour]),
@@ -183,7 +183,7 @@ def _diagnose_nn2(policy: NNPolicy, ran: list[Any]) -> Diagnosis:
         follows = (episode_of[rows[1:]] == episode_of[rows[:-1]]) & (rows[1:] == rows[:-1] + 1)
         result.append(
             EpisodeDiagnosis(
-                success=episode.total_return >= threshold,
+                success=succeeded(episode, threshold, policy.config.success),
                 episode_return=episode.total_return,
                 key_distance=float(np.sqrt(np.maximum(distances, 0.0)).mean()),
                 neighbour_return=float(to_go[rows].mean()),
