@@ -56,14 +56,19 @@ def cmd_envs(args: argparse.Namespace) -> None:
 
 
 def _env_kwargs(text: str | None) -> dict[str, object]:
+    return _json_object(text, "--env-kwargs", '{"sparse": false}')
+
+
+def _json_object(text: str | None, flag: str, example: str) -> dict[str, object]:
+    """The JSON object a flag was given ({} for none), refused with ``example`` otherwise."""
     if not text:
         return {}
     try:
         value = json.loads(text)
     except json.JSONDecodeError as error:
-        raise NNPolicyError(f"--env-kwargs must be a JSON object: {error}") from None
+        raise NNPolicyError(f"{flag} must be a JSON object: {error}") from None
     if not isinstance(value, dict):
-        raise NNPolicyError("--env-kwargs must be a JSON object, for example '{\"sparse\": false}'")
+        raise NNPolicyError(f"{flag} must be a JSON object, for example '{example}'")
     return value
 
 
@@ -710,6 +715,7 @@ def _probe_settings(args: argparse.Namespace) -> dict[str, Any]:
         "sticky_episodes": args.sticky_episodes,
         "ppo": not args.no_ppo,
         "workers": args.workers,
+        "nn_options": _json_object(args.nn_options, "--nn-options", '{"index": "hnsw"}'),
     }
 
 
@@ -881,6 +887,13 @@ def _add_probe_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         default=None,
         metavar="JSON",
         help="a JSON object of keyword arguments for gymnasium.make",
+    )
+    probe.add_argument(
+        "--nn-options",
+        default=None,
+        metavar="JSON",
+        help="NN config fields for NN-1 and NN-2, as `nnpolicy train` names them with _ for -, "
+        'for example \'{"index": "hnsw", "history": 2}\' (the paper\'s defaults otherwise)',
     )
     probe.add_argument(
         "--rebuild",

@@ -196,6 +196,36 @@ def test_cli_probe_writes_the_card(tmp_path, capsys):
     assert json.loads((out / "card.json").read_text())["settings"]["budget"] == 1500
 
 
+def test_nn_options_change_the_nn_runs_and_nothing_else(point_probe, tmp_path, capsys):
+    assert "nn_options" not in json.loads((point_probe / "probe.json").read_text())
+    out = tmp_path / "options"
+    options = {"empty_buffer": "noise", "history": 2, "index": "exact"}
+    probe(POINT, out, threshold=1.0, ppo=False, workers=1, nn_options=options, **TINY)
+    assert read_settings(out).nn_options == options
+    for kind in ("nn1", "nn2"):
+        config = json.loads((out / f"runs/{kind}/seed0/config.json").read_text())["config"]
+        assert {name: config[name] for name in options} == options
+    # random exploration stays uniform random: the default probe's episodes
+    for seed in (0, 1):
+        name = f"runs/random/seed{seed}/random.json"
+        ours, default = (json.loads((f / name).read_text()) for f in (out, point_probe))
+        assert ours["returns"] == default["returns"]
+    nn1 = [
+        [r["train_success_rate"] for r in rows(f / "runs/nn1/seed0")] for f in (out, point_probe)
+    ]
+    assert nn1[0] != nn1[1]  # noise, not uniform actions, while the buffer is empty
+    assert "NN-1 and NN-2 ran with empty_buffer noise, history 2, index exact" in (
+        (out / "card.md").read_text()
+    )
+    code = main(
+        ["probe", "--env", POINT, "--threshold", "1", "--budget", "6000", "--iterations", "4"]
+        + ["--seeds", "2", "--eval-episodes", "10", "--sticky-episodes", "10", "--no-ppo"]
+        + ["--nn-options", '{"history": 3}', "--out", str(out)]
+    )
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "nn_options" in err and "history': 3" in err
+
+
 def test_dict_observations_and_is_success_on_a_task_of_our_own(tmp_path):
     """Dict observations (the goal kept in the key), reward -1 a step, success from info."""
     env = make_env(GOAL_TASK)
@@ -274,6 +304,13 @@ BAD = [
     (["--env", POINT, "--threshold", "nan"], "--threshold"),
     (["--env", POINT, "--threshold", "1", "--workers", "0"], "--workers"),
     (["--threshold", "1"], "--env"),
+    (["--env", POINT, "--threshold", "1", "--nn-options", "[1]"], "--nn-options must be"),
+    (["--env", POINT, "--threshold", "1", "--nn-options", "{"], "--nn-options must be"),
+    (["--env", POINT, "--threshold", "1", "--nn-options", '{"bogus": 1}'], "unknown NN config"),
+    (["--env", POINT, "--threshold", "1", "--nn-options", '{"seed": 3}'], "set by --seeds"),
+    (["--env", POINT, "--threshold", "1", "--nn-options", '{"index": "x"}'], "--nn-options: in"),
+    (["--env", POINT, "--threshold", "1", "--nn-options", '{"neighbours": 3}'], "to NN-2 only"),
+    (["--env", POINT, "--threshold", "1", "--nn-options", '{"choose": "reliable"}'], "NN-1 only"),
 ]
 
 

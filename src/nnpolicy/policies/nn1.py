@@ -36,11 +36,13 @@ class NN1(NNPolicy):
 
     open_loop: bool = True
     kind: ClassVar[str] = "nn1"
+    refused_options: ClassVar[tuple[str, ...]] = ("neighbours", "history_decay")
+    """NN-2's options, refused away from their defaults."""
 
     def configure(self) -> None:
         """Refuse NN-2's options; with ``replan_drift``, closed loop and an index of all steps."""
         c = self.config
-        wrong = c.changed("neighbours", "history_decay")
+        wrong = c.changed(*self.refused_options)
         if c.replan_drift is not None:
             wrong_loop = c.changed("choose", "prune_unreliable")
             if wrong_loop:

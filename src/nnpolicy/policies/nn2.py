@@ -37,16 +37,22 @@ class NN2(NNPolicy):
 
     open_loop: bool = False
     kind: ClassVar[str] = "nn2"
+    refused_options: ClassVar[tuple[str, ...]] = (
+        "replan_drift",
+        "choose",
+        "prune_unreliable",
+        "replace_within",
+    )
+    """NN-1's options, refused away from their defaults."""
 
     def configure(self) -> None:
         """Refuse NN-1's options: replan_drift, choose, prune_unreliable, replace_within."""
-        c = self.config
-        if c.replan_drift is not None:
+        wrong = self.config.changed(*self.refused_options)
+        if "replan_drift" in wrong:
             raise NNPolicyError(
                 "replan_drift applies to NN-1 only; NN-2 retrieves at every step already "
                 "(leave it unset, or use --policy nn1)"
             )
-        wrong = c.changed("choose", "prune_unreliable", "replace_within")
         if wrong:
             raise NNPolicyError(
                 f"{', '.join(wrong)} apply to NN-1 only, which replays whole stored episodes "

@@ -321,6 +321,14 @@ def _success_text(settings: dict[str, Any]) -> str:
     return f"return >= {settings['threshold']:g}"
 
 
+def _options_lines(settings: dict[str, Any]) -> list[str]:
+    options = settings.get("nn_options") or {}
+    if not options:
+        return []
+    named = ", ".join(f"{name} {value}" for name, value in sorted(options.items()))
+    return ["", f"NN-1 and NN-2 ran with {named} (the paper's defaults otherwise)."]
+
+
 def interval_text(value: dict[str, float] | None, digits: int = 2) -> str:
     """A mean with its 95% interval, ``0.91 [0.90, 0.93]``; ``-`` for none."""
     if value is None:
@@ -369,6 +377,7 @@ def card_markdown(card: dict[str, Any]) -> str:
         f"per seed and method ({s['iterations']} iterations of {exploring}), {s['seeds']} seeds; "
         f"{s['eval_episodes']} evaluation episodes after each iteration. Intervals: 95%, over "
         "seeds.",
+        *_options_lines(s),
         "",
         "## Random exploration",
         "",

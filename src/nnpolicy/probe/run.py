@@ -72,10 +72,14 @@ class ProbeSettings:
     train_episodes: int
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     train_steps: int | None = None
+    nn_options: dict[str, Any] = field(default_factory=dict)
+    """``NNConfig`` fields that NN-1 and NN-2 both take (``index``, ``history``, ...); the
+    paper's defaults for the rest. Random exploration keeps uniform random actions."""
 
-    def config(self, seed: int) -> NNConfig:
-        """The NN config of one seed (the paper's defaults otherwise)."""
+    def config(self, seed: int, options: bool = True) -> NNConfig:
+        """The NN config of one seed: the paper's defaults, then ``nn_options`` (``options``)."""
         return NNConfig(
+            **(self.nn_options if options else {}),
             threshold=1.0 if self.threshold is None else self.threshold,
             success=self.success,
             train_episodes=self.train_episodes,
@@ -85,8 +89,13 @@ class ProbeSettings:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain data for ``probe.json``."""
-        return {"format": PROBE_FORMAT, **dataclasses.asdict(self)}
+        """Plain data for ``probe.json`` (``nn_options`` only when set, so a probe written
+        before them reads and writes the same).
+        """
+        data = {"format": PROBE_FORMAT, **dataclasses.asdict(self)}
+        if not self.nn_options:
+            del data["nn_options"]
+        return data
 
     @classmethod
     def from_dict(cls, data: Any, where: Path) -> ProbeSettings:
@@ -112,7 +121,20 @@ SETTINGS_FIELDS = {
     "train_episodes": POSITIVE,
     "env_kwargs": Field("dict"),
     "train_steps": Field("int", minimum=1, maximum=BIG, optional=True),
+    "nn_options": Field("dict", optional=True),
 }
+PROBE_OWNED = {
+    "threshold": "--threshold",
+    "success": "--success",
+    "train_episodes": "--budget and --iterations",
+    "train_steps": "--budget and --iterations",
+    "eval_episodes": "--eval-episodes",
+    "seed": "--seeds",
+    "max_episode_steps": "the task's registered time limit (--env-kwargs to change the task)",
+    "action_repeat": "the task as registered",
+}
+"""NN config fields a probe sets itself (or keeps as the task has them), and what sets them:
+``nn_options`` may not name them, so every method sees the same task and budget."""
 COMPARED = (
     "env_id",
     "success",
@@ -125,6 +147,7 @@ COMPARED = (
     "train_episodes",
     "env_kwargs",
     "train_steps",
+    "nn_options",
 )
 """The settings a probe folder's runs depend on: a later probe of the folder must agree on
 them (it may ask for more or fewer seeds, and for PPO or not)."""
@@ -162,13 +185,15 @@ def plan_probe(
     sticky_episodes: int = 20,
     ppo: bool = True,
     env_kwargs: dict[str, Any] | None = None,
+    nn_options: dict[str, Any] | None = None,
 ) -> ProbeSettings:
     """Check a probe's arguments against the task and derive its settings (writes nothing).
 
     Refused: a success signal other than return or info; success return without a threshold,
     or info with one; a task the NN policies cannot drive (a discrete action space, say); with
-    success info, a task whose steps give no ``info["is_success"]``; and a budget smaller than
-    one episode per iteration.
+    success info, a task whose steps give no ``info["is_success"]``; a budget smaller than
+    one episode per iteration; ``nn_options`` that are not ``NNConfig`` fields, break their
+    rules, or name a field the probe sets itself (``PROBE_OWNED``).
     """
     from nnpolicy.rollout.make import check_success_info, horizon, make_env
 
@@ -192,6 +217,7 @@ def plan_probe(
         (sticky_episodes, Field("int", minimum=1, maximum=100_000), "--sticky-episodes"),
     ):
         check_value(value, rule, name)
+    options = _checked_options(nn_options)
     kwargs = dict(env_kwargs or {})
     env = make_env(env_id, kwargs)
     steps = horizon(env, 1)
@@ -205,7 +231,7 @@ def plan_probe(
             f"steps) per iteration over {iterations} iterations; give --budget "
             f"{steps * iterations} or more, or fewer --iterations"
         )
-    return ProbeSettings(
+    settings = ProbeSettings(
         env_id=env_id,
         success=success,
         threshold=None if threshold is None else float(threshold),
@@ -219,7 +245,46 @@ def plan_probe(
         train_episodes=per_iteration // steps,
         env_kwargs=kwargs,
         train_steps=per_iteration,
+        nn_options=options,
     )
+    try:
+        config = settings.config(0)
+    except NNPolicyError as error:
+        raise NNPolicyError(f"--nn-options: {error}".replace("NNConfig: ", "")) from None
+    from nnpolicy.policies import NN1, NN2
+
+    for refusing, other in ((NN1, "NN-2"), (NN2, "NN-1")):
+        wrong = config.changed(*refusing.refused_options)
+        if wrong:
+            raise NNPolicyError(
+                f"--nn-options: {', '.join(wrong)} {'apply' if len(wrong) > 1 else 'applies'} "
+                f"to {other} only, and a probe runs NN-1 "
+                "and NN-2 with the same options; leave them out (`nnpolicy train` runs one "
+                "policy with them)"
+            )
+    return settings
+
+
+def _checked_options(nn_options: dict[str, Any] | None) -> dict[str, Any]:
+    """``nn_options`` as a plain dict, refused if it names an unknown or probe-owned field."""
+    if nn_options is None:
+        return {}
+    if not isinstance(nn_options, dict):
+        raise NNPolicyError(
+            f"--nn-options must be a JSON object of NN config fields, for example "
+            f'\'{{"index": "hnsw"}}\', got {type(nn_options).__name__}'
+        )
+    known = {f.name for f in dataclasses.fields(NNConfig)}
+    unknown = sorted(set(nn_options) - known)
+    if unknown:
+        raise NNPolicyError(
+            f"--nn-options: unknown NN config fields {', '.join(unknown)} (the fields are "
+            "NNConfig's, listed by `nnpolicy train --help`)"
+        )
+    owned = [f"{name} (set by {PROBE_OWNED[name]})" for name in nn_options if name in PROBE_OWNED]
+    if owned:
+        raise NNPolicyError(f"--nn-options may not set {', '.join(owned)}")
+    return dict(nn_options)
 
 
 def read_settings(folder: Path) -> ProbeSettings:
@@ -296,12 +361,13 @@ def run_random(settings: ProbeSettings, seed: int, folder: Path) -> None:
 
     These are the exploring episodes of an NN policy whose buffer stays empty (an empty buffer
     takes each episode's uniform random actions): the same starts and the same actions as the
-    NN runs of the seed until their first success, whose episode is the same.
+    NN runs of the seed until their first success, whose episode is the same (unless
+    ``nn_options`` change how an empty buffer explores: random stays uniform random).
     """
     from nnpolicy.policies import NN1
     from nnpolicy.rollout.episodes import TRAIN
 
-    config = settings.config(seed)
+    config = settings.config(seed, options=False)  # uniform random, whatever the NN options
     policy = NN1(settings.env_id, config, env_kwargs=settings.env_kwargs)
     returns: list[float] = []
     lengths: list[int] = []
@@ -316,7 +382,7 @@ def run_random(settings: ProbeSettings, seed: int, folder: Path) -> None:
             iteration,
             explore=False,
             until_steps=settings.train_steps,
-            width=config.batch_episodes,  # batches as the NN runs explore them
+            width=settings.config(seed).batch_episodes,  # batches as the NN runs explore them
         )
         walls.append(time.perf_counter() - started)
         counts.append(len(episodes))
@@ -369,6 +435,7 @@ def probe(
     ppo: bool = True,
     workers: int = 2,
     env_kwargs: dict[str, Any] | None = None,
+    nn_options: dict[str, Any] | None = None,
     on_plan: Callable[[list[Job]], None] | None = None,
     on_done: Callable[[Job], None] | None = None,
 ) -> Path:
@@ -378,7 +445,8 @@ def probe(
     each (``ProbeSettings``): uniform random exploration, NN-1 and NN-2 (``iterations``
     iterations, ``eval_episodes`` evaluation episodes after each), the final NN policies under
     sticky actions (``STICKY_LEVELS``, ``sticky_episodes`` episodes each), and with ``ppo``
-    and Stable-Baselines3 installed PPO for ``budget`` steps. Parts already done in ``out``
+    and Stable-Baselines3 installed PPO for ``budget`` steps. ``nn_options`` (``NNConfig``
+    fields, ``ProbeSettings.nn_options``) change NN-1 and NN-2. Parts already done in ``out``
     are kept, unfinished NN runs resumed. ``workers`` parts run at a time (1: in this
     process). Then writes the card (``nnpolicy.probe.card.write_card``) and returns the path of
     ``card.md``.
@@ -398,6 +466,7 @@ def probe(
         sticky_episodes=sticky_episodes,
         ppo=ppo,
         env_kwargs=env_kwargs,
+        nn_options=nn_options,
     )
     _check_folder(out, settings)
     out.mkdir(parents=True, exist_ok=True)
