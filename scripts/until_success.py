@@ -43,7 +43,7 @@ def until_success(buffer: Buffer, tau: float) -> np.ndarray:
 
     Its episode's success is the step at which the episode's return first reached ``tau``.
     """
-    totals = np.repeat(np.add.reduceat(buffer.rewards, buffer.starts), buffer.lengths)
+    totals = np.repeat(buffer.episode_returns(), buffer.lengths)
     return np.asarray(totals - buffer.returns_to_go() < tau)  # the return before each step
 
 

@@ -6,6 +6,7 @@ import ast
 import dataclasses
 import inspect
 import textwrap
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -211,12 +212,16 @@ class NNConfig:
         return dataclasses.asdict(self)
 
     @classmethod
+    def unknown_fields(cls, names: Iterable[str]) -> list[str]:
+        """Those of ``names`` that are no field of the config, sorted."""
+        return sorted(set(names) - {f.name for f in dataclasses.fields(cls)})
+
+    @classmethod
     def from_dict(cls, data: dict[str, Any]) -> NNConfig:
         """Rebuild from ``to_dict`` output, refusing unknown fields."""
-        known = {f.name for f in dataclasses.fields(cls)}
         if not isinstance(data, dict):
             raise NNPolicyError(f"a config must be a JSON object, got {type(data).__name__}")
-        unknown = sorted(set(data) - known)
+        unknown = cls.unknown_fields(data)
         if unknown:
             raise NNPolicyError(f"unknown config fields: {', '.join(unknown)}")
         return cls(**data)

@@ -274,8 +274,7 @@ def _checked_options(nn_options: dict[str, Any] | None) -> dict[str, Any]:
             f"--nn-options must be a JSON object of NN config fields, for example "
             f'\'{{"index": "hnsw"}}\', got {type(nn_options).__name__}'
         )
-    known = {f.name for f in dataclasses.fields(NNConfig)}
-    unknown = sorted(set(nn_options) - known)
+    unknown = NNConfig.unknown_fields(nn_options)
     if unknown:
         raise NNPolicyError(
             f"--nn-options: unknown NN config fields {', '.join(unknown)} (the fields are "
