@@ -34,7 +34,7 @@ class PointMassEnv(gym.Env[np.ndarray, np.ndarray]):
     1.0 on a step that ends within 0.1 of the goal, else 0.0.
 
     ## Starting state
-    Position ~ U(-0.1, 0.1) per coordinate, at rest.
+    Position ~ U(-0.02, 0.02) per coordinate, at rest.
 
     ## Episode end
     Terminated on reaching the goal; truncated at 30 steps by registration.
