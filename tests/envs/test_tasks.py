@@ -7,6 +7,13 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from nnpolicy.envs import TASKS, ActionRepeat
+from nnpolicy.envs.mujoco_tasks import (
+    HALF_CHEETAH_SUCCESS_X,
+    REACHER_SUCCESS_DISTANCE,
+    SparseHalfCheetahEnv,
+    SparseReacherEnv,
+)
+from nnpolicy.envs.point_mass import GOAL, GOAL_RADIUS, PointMassEnv
 from nnpolicy.errors import NNPolicyError
 
 TASK_IDS = [task.env_id for task in TASKS]
@@ -86,6 +93,38 @@ def test_info_reports_success_on_every_step():
         for _ in range(5):
             info = env.step(env.action_space.sample())[4]
             assert isinstance(info["is_success"], bool)
+
+
+def start_success(task):
+    """The success condition of the task's current state, read from its simulator."""
+    if isinstance(task, SparseReacherEnv):
+        return task.fingertip_distance() <= REACHER_SUCCESS_DISTANCE
+    if isinstance(task, SparseHalfCheetahEnv):
+        return bool(task.data.qpos[0] >= HALF_CHEETAH_SUCCESS_X)
+    if isinstance(task, PointMassEnv):
+        return bool(np.linalg.norm(task._state[:2] - GOAL) < GOAL_RADIUS)
+    return task._is_success()  # the Box2D tasks
+
+
+@pytest.mark.parametrize("env_id", TASK_IDS)
+def test_reset_info_reports_the_start_states_success(env_id):
+    env = gym.make(env_id)
+    for seed in range(3):
+        _, info = env.reset(seed=seed)
+        assert isinstance(info["is_success"], bool)
+        assert info["is_success"] == start_success(env.unwrapped)
+
+
+def test_sparse_reacher_reset_success_is_the_start_distance_within_four_centimetres():
+    env = gym.make("nnpolicy/SparseReacher-v0")
+    seen = set()
+    for seed in range(100):  # seed 18 starts within 0.04 of the target
+        observation, info = env.reset(seed=seed)
+        distance = np.linalg.norm(observation[-2:])  # fingertip minus target
+        assert info["distance"] == env.unwrapped.fingertip_distance()
+        assert info["is_success"] == bool(distance <= 0.04)
+        seen.add(info["is_success"])
+    assert seen == {False, True}
 
 
 def test_sparse_reacher_reward_is_one_exactly_within_four_centimetres():

@@ -50,10 +50,12 @@ class SparseReacherEnv(ReacherEnv):
     ``sparse=True`` (default): 1.0 on a step that ends with the fingertip within 0.04 of the target,
     else 0.0. ``sparse=False``: Gymnasium's dense reward (minus distance, minus the control
     penalty).
-    ``info`` carries ``distance``, ``is_success`` and Gymnasium's reward terms either way.
+    ``info`` carries ``distance``, ``is_success`` and Gymnasium's reward terms either way; the
+    ``info`` of ``reset`` carries ``distance`` and ``is_success`` of the start state.
 
     ## Starting state
-    Gymnasium's: joint angles and velocities jittered, target uniform in a disc of radius 0.2.
+    Gymnasium's: joint angles and velocities jittered, target uniform in a disc of radius 0.2 (a
+    start can already be within 0.04 of the target: ``reset``'s ``info["is_success"]`` says so).
 
     ## Episode end
     Never terminated; truncated at 50 steps by registration.
@@ -71,6 +73,11 @@ class SparseReacherEnv(ReacherEnv):
         """Distance from the fingertip to the target, in metres."""
         vec = self.get_body_com("fingertip") - self.get_body_com("target")
         return float(np.linalg.norm(vec))
+
+    def _get_reset_info(self) -> dict[str, Any]:
+        """The start state's ``distance`` and ``is_success``, as ``step`` reports them."""
+        distance = self.fingertip_distance()
+        return {"distance": distance, "is_success": distance <= REACHER_SUCCESS_DISTANCE}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:  # type: ignore[override]
         """Advance one step; see the class docstring for the reward."""
@@ -123,6 +130,8 @@ class SparseHalfCheetahEnv(HalfCheetahEnv):
     torso's x is read from the root slide joint ``rootx`` (``qpos[0]``), which is the torso body's
     origin; VIME read the torso's centre of mass, which differs from it by millimetres.
     ``sparse=False``: Gymnasium's dense reward (forward velocity minus the control penalty).
+    ``info`` carries ``is_success`` either way, ``reset``'s too (with Gymnasium's
+    ``x_position``).
 
     ## Starting state
     Gymnasium's: positions jittered by U(-0.1, 0.1), velocities by 0.1 N(0, 1).
@@ -146,6 +155,12 @@ class SparseHalfCheetahEnv(HalfCheetahEnv):
             kwargs["camera_name"] = TRACKING_CAMERA
         super().__init__(**kwargs)
         self.sparse = sparse
+
+    def _get_reset_info(self) -> dict[str, Any]:
+        """Gymnasium's ``x_position`` and the start state's ``is_success``."""
+        info: dict[str, Any] = super()._get_reset_info()
+        info["is_success"] = bool(self.data.qpos[0] >= HALF_CHEETAH_SUCCESS_X)
+        return info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:  # type: ignore[override]
         """Advance one step; see the class docstring for the reward."""
