@@ -61,17 +61,21 @@ class Scale:
     """Beyond the paper: cap every comparison's iterations at this (None: each its own)."""
 
     def __post_init__(self) -> None:
-        problems = field_problems(
-            {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}, SCALE_FIELDS
-        )
+        values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        problems = field_problems(values, SCALE_FIELDS)
+        # The checks of keys and entries below read only the fields of the right kind.
+        mapping = {
+            name: values[name] if SCALE_FIELDS[name].problem(values[name]) is None else {}
+            for name in ("iterations", "ppo_steps", "taus", "fig4_iterations")
+        }
         short_names = {task.removeprefix("Sparse") for task in FIG2_TASKS}
         problems += [
             f"ppo_steps[{key!r}]: unknown task; choose from {', '.join(sorted(short_names))}"
-            for key in self.ppo_steps
+            for key in mapping["ppo_steps"]
             if key not in short_names
         ]
         for name in ("iterations", "ppo_steps", "fig4_iterations"):
-            for key, value in getattr(self, name).items():
+            for key, value in mapping[name].items():
                 problem = POSITIVE.problem(value)
                 if problem is not None:
                     problems.append(f"{name}[{key!r}] {problem}")
@@ -83,17 +87,26 @@ class Scale:
                 problems.append(f"tau_quantiles {problem}")
         if self.tau_quantiles and not self.fig4_iterations:
             problems.append("tau_quantiles needs fig4_iterations for the tasks to sweep")
-        for key in self.iterations:
+        for key in mapping["iterations"]:
             task = key.split("/", 1)[0]
             if task not in FIG2_TASKS:
                 problems.append(f"iterations[{key!r}]: unknown task {task!r}")
-        for key, values in self.taus.items():
-            if not isinstance(values, tuple) or not values:
-                problems.append(f"taus[{key!r}] must be a non-empty list of numbers")
+        dense_names = sorted(name for name in TASKS_BY_NAME if name.startswith("Dense"))
+        problems += [
+            f"fig4_iterations[{key!r}]: unknown task; choose from {', '.join(dense_names)}"
+            for key in mapping["fig4_iterations"]
+            if key not in dense_names
+        ]
+        for key, taus in mapping["taus"].items():
+            if not isinstance(taus, tuple) or not taus:
+                shown = list(taus) if isinstance(taus, tuple) else taus
+                problems.append(f"taus[{key!r}] must be a non-empty list of numbers, got {shown!r}")
                 continue
+            if key not in mapping["fig4_iterations"] and isinstance(self.fig4_iterations, dict):
+                problems.append(f"taus[{key!r}]: fig4_iterations has no {key!r}")
             problems += [
                 f"taus[{key!r}] {problem}"
-                for problem in (Field("float").problem(v) for v in values)
+                for problem in (Field("float").problem(v) for v in taus)
                 if problem is not None
             ]
         if problems:
@@ -122,7 +135,10 @@ def scale_from_json(path: Path) -> Scale:
         }
     merged = {**{f.name: getattr(QUICK, f.name) for f in dataclasses.fields(Scale)}, **data}
     if not isinstance(merged["iterations"], dict):
-        raise NNPolicyError(f"{path}: iterations must be an object of task: iterations")
+        raise NNPolicyError(
+            f"{path}: iterations must be an object of task: iterations, "
+            f"got {merged['iterations']!r}"
+        )
     missing = sorted(set(FIG2_TASKS) - set(merged["iterations"]))
     if missing:
         raise NNPolicyError(f"{path}: iterations lacks {', '.join(missing)}")
