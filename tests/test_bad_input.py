@@ -494,7 +494,12 @@ CLI_CASES = [
     ),
     ("sweep out a file", ["reproduce", "--out", "afile", "--only", "table1"], None, "not a folder"),
     ("sweep out cwd", ["reproduce", "--out", ".", "--only", "table1"], None, "current folder"),
-    ("report no sweep", ["report", "userdir"], None, "not a sweep folder"),
+    ("report no sweep", ["report", "userdir"], None, "holds no report to rebuild"),
+    ("report not a folder", ["report", "nowhere"], None, "nowhere is not a folder"),
+    ("ablate rebuild", ["ablate", "--out", "s", "--rebuild"], None, "unrecognized arguments"),
+    ("probe rebuild", ["probe", "--out", "p", "--rebuild"], None, "unrecognized arguments"),
+    ("sticky not a number", ["evaluate", "run", "--sticky", "0,x"], None, "invalid float value"),
+    ("sticky spaced", ["evaluate", "run", "--sticky", "0", "0.5"], None, "unrecognized arg"),
     ("report no runs", ["report", "sweep-empty"], None, "no finished run"),
     ("export no runs", ["report", "sweep-empty", "--export", "exported"], None, "no finished run"),
     (

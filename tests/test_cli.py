@@ -47,9 +47,14 @@ def test_train_evaluate_plot_end_to_end(tmp_path, capsys):
         "wall_time_s",
     ]
     assert len(read_rows(run)) == 2
-    assert main(["evaluate", str(run), "--episodes", "10", "--sticky", "0", "0.5"]) == 0
+    assert main(["evaluate", str(run), "--episodes", "10", "--sticky", "0,0.5"]) == 0
     evaluations = (run / "evaluations.jsonl").read_text().splitlines()
     assert [json.loads(line)["sticky"] for line in evaluations] == [0.0, 0.5]
+    assert (
+        main(["evaluate", str(run), "--episodes", "10", "--sticky", "0.25", "--sticky", "0"]) == 0
+    )
+    evaluations = (run / "evaluations.jsonl").read_text().splitlines()
+    assert [json.loads(line)["sticky"] for line in evaluations[2:]] == [0.25, 0.0]
     assert main(["plot", str(run), "--out", str(tmp_path / "curve.png")]) == 0
     assert (tmp_path / "curve.png").read_bytes()[:4] == b"\x89PNG"
 
@@ -210,15 +215,14 @@ def test_resume_accepts_flags_that_agree_with_the_stored_run(tmp_path):
     ],
 )
 def test_a_stopped_command_says_how_to_go_on(command, hint, monkeypatch, capsys):
-    import nnpolicy.cli as cli
+    import importlib
 
     def stopped(args):
         raise KeyboardInterrupt
 
-    hints = cli.RESUME_HINTS
-    if getattr(cli, f"cmd_{command}") in hints:  # the stand-in stops as the command would
-        monkeypatch.setitem(hints, stopped, hints[getattr(cli, f"cmd_{command}")])
-    monkeypatch.setattr(cli, f"cmd_{command}", stopped)
+    monkeypatch.setattr(
+        importlib.import_module(f"nnpolicy.cli.{command}"), f"cmd_{command}", stopped
+    )
     argv = {"train": ["train", *TINY, "--out", "x"], "reproduce": ["reproduce", "--out", "x"]}
     assert main(argv.get(command, [command])) == 130
     err = " ".join(capsys.readouterr().err.split())
@@ -227,3 +231,38 @@ def test_a_stopped_command_says_how_to_go_on(command, hint, monkeypatch, capsys)
         assert "continues" not in err
     else:
         assert hint in err
+
+
+def test_report_tells_the_committed_folders_apart_by_their_files():
+    from pathlib import Path
+
+    from nnpolicy.reports import report_kind
+
+    results = Path(__file__).resolve().parents[1] / "docs" / "results"
+    kinds = {
+        "paper": "sweep",
+        "beyond": "sweep",
+        "ablations": "study",
+        "probe": "suite",
+        "probe/InvertedPendulum-v5": "probe",
+    }
+    for name, kind in kinds.items():
+        if (results / name).is_dir():
+            assert report_kind(results / name) == kind, name
+
+
+def test_list_flags_take_commas_and_repeats():
+    from nnpolicy.cli import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["reproduce", "--out", "x", "--only", "fig2,table1", "--runs", "a*"])
+    assert args.only == ("fig2", "table1") and args.runs == ("a*",)
+    assert parser.parse_args(["reproduce", "--out", "x"]).only == (
+        "fig2",
+        "fig3",
+        "fig4",
+        "table1",
+    )
+    args = parser.parse_args(["explore", "--env", "A-v0,B-v0", "--env", "C-v0"])
+    assert args.env == ("A-v0", "B-v0", "C-v0") and args.task_episodes == ()
+    assert parser.parse_args(["evaluate", "r", "--sticky", "0, 0.5"]).sticky == (0.0, 0.5)

@@ -110,7 +110,7 @@ def test_the_committed_probe_suite_rebuilds_from_its_files(tmp_path):
     committed = {name: (probes / name).read_bytes() for name in pages + cards}
     for name in pages + cards:
         (clone / name).unlink()
-    assert main(["probe", "--suite", "benchmarks", "--out", str(clone), "--rebuild"]) == 0
+    assert main(["report", str(clone)]) == 0
     for name in pages:  # byte for byte
         assert (clone / name).read_bytes() == committed[name], name
     for name in cards:

@@ -123,7 +123,7 @@ def test_card_rebuilds_from_the_folder_alone(point_probe, tmp_path):
     write_card(copy)
     assert (copy / "card.json").read_text() == (point_probe / "card.json").read_text()
     assert (copy / "card.md").read_text() == (point_probe / "card.md").read_text()
-    assert main(["probe", "--out", str(copy), "--rebuild"]) == 0
+    assert main(["report", str(copy)]) == 0
 
 
 def test_an_exported_probe_holds_no_checkpoint_and_redraws_the_same_card(point_probe, tmp_path):
@@ -133,7 +133,7 @@ def test_an_exported_probe_holds_no_checkpoint_and_redraws_the_same_card(point_p
     assert (exported / "card.json").read_text() == (point_probe / "card.json").read_text()
     for name in ("card.json", "card.md"):
         (exported / name).unlink()
-    assert main(["probe", "--out", str(exported), "--rebuild"]) == 0
+    assert main(["report", str(exported)]) == 0
     assert (exported / "card.md").read_text() == (point_probe / "card.md").read_text()
     assert main(["probe", "--out", str(point_probe), "--export", str(exported)]) == 0  # again
 

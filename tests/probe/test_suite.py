@@ -130,7 +130,7 @@ def test_cli_rebuilds_a_suite_it_did_not_run(suite, tmp_path, capsys, monkeypatc
     monkeypatch.setitem(SUITES, "tiny", tasks)
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
-    assert main(["probe", "--suite", "tiny", "--out", str(copy), "--rebuild"]) == 0
+    assert main(["report", str(copy)]) == 0
     assert "table:" in capsys.readouterr().out
     assert (copy / "suite.md").read_text() == path.read_text()
 
@@ -143,5 +143,5 @@ def test_cli_exports_a_suite_without_checkpoints(suite, tmp_path, capsys, monkey
     assert str(exported / "suite.md") in capsys.readouterr().out.replace("\n", "")
     assert (exported / "suite.md").read_text() == path.read_text()
     assert not list(exported.rglob("checkpoint"))
-    assert main(["probe", "--suite", "tiny", "--out", str(exported), "--rebuild"]) == 0
+    assert main(["report", str(exported)]) == 0
     assert (exported / "suite.json").read_text() == (out / "suite.json").read_text()

@@ -168,7 +168,7 @@ def write_diagnoses(out: Path, study: Study) -> list[Path]:
     ``write_study_report`` shows; a copy of the study without checkpoints keeps them as files,
     and a run without its checkpoint (an exported one) keeps the diagnosis it has.
     """
-    from nnpolicy.analysis.diagnostics import diagnose, plot_diagnosis
+    from nnpolicy.analysis.diagnostics import diagnose, write_diagnosis
     from nnpolicy.experiments.run_folder import CHECKPOINT, has_checkpoint
     from nnpolicy.policies import NNPolicy
 
@@ -184,10 +184,14 @@ def write_diagnoses(out: Path, study: Study) -> list[Path]:
             continue  # nothing was ever stored: no retrieval to diagnose
         diagnosis = diagnose(policy, DIAGNOSIS_EPISODES)
         name = _diagnosis_name(request.task, request.policy)
-        (out / "diagnoses").mkdir(parents=True, exist_ok=True)
-        summary = {**diagnosis.summary(), "iterations": policy.iterations_done}
-        write_json_atomic(out / "diagnoses" / f"{name}.json", summary)
-        written.append(plot_diagnosis(diagnosis, out / "figures" / f"{name}.png"))
+        _, figure = write_diagnosis(
+            diagnosis,
+            out / "diagnoses" / f"{name}.json",
+            out / "figures" / f"{name}.png",
+            iterations=policy.iterations_done,
+            episodes=False,
+        )
+        written.append(figure)
     return written
 
 
@@ -337,11 +341,19 @@ def rebuild_study(folder: Path, study: Study, command: str) -> Path:
 
     if not (folder / "plan.json").is_file():
         raise NNPolicyError(f"{folder} is not a study folder: it has no plan.json")
-    recorded = folder / STUDY_FILE
-    if recorded.is_file():  # the command that made the study, not the one that rebuilds it
-        try:
-            command = str(json.loads(recorded.read_text())["command"])
-        except (json.JSONDecodeError, KeyError, TypeError):
-            raise NNPolicyError(f"{recorded} is damaged; remove it to rebuild") from None
+    command = recorded_command(folder, command)
     with locked(folder):
         return write_study_report(folder, study, command)
+
+
+def recorded_command(folder: Path, command: str) -> str:
+    """The command that made the study in ``folder``, as its ``study.json`` records it (not the
+    one that rebuilds or exports it); ``command`` when it records none.
+    """
+    recorded = folder / STUDY_FILE
+    if not recorded.is_file():
+        return command
+    try:
+        return str(json.loads(recorded.read_text())["command"])
+    except (json.JSONDecodeError, KeyError, TypeError):
+        raise NNPolicyError(f"{recorded} is damaged; remove it to rebuild") from None

@@ -247,3 +247,48 @@ def plot_diagnosis(diagnosis: Diagnosis, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=110)
     return path
+
+
+def write_diagnosis(
+    diagnosis: Diagnosis,
+    path: Path,
+    figure: Path,
+    *,
+    iterations: int,
+    episodes: bool = True,
+) -> tuple[Path, Path]:
+    """Write ``diagnosis`` as JSON at ``path`` and its figure at ``figure``, making their folders.
+
+    The JSON is the summary with the diagnosed policy's ``iterations``; with ``episodes`` it is
+    ``{"summary": ..., "episodes": [...]}``, every episode's diagnosis beside the summary (as
+    ``Diagnosis.to_dict``). Returns both paths.
+    """
+    from nnpolicy.files import write_json_atomic
+
+    summary = {**diagnosis.summary(), "iterations": iterations}
+    data: dict[str, Any] = summary
+    if episodes:
+        data = {"summary": summary, "episodes": [dataclasses.asdict(e) for e in diagnosis.episodes]}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(path, data)
+    return path, plot_diagnosis(diagnosis, figure)
+
+
+def diagnose_run(run: Path, episodes: int = 200, out: Path | None = None) -> tuple[Diagnosis, Path]:
+    """Diagnose the saved policy of the run folder ``run`` on ``episodes`` evaluation episodes,
+    holding the run's lock, and write ``diagnosis.json`` (every episode) and ``diagnosis.png`` in
+    ``out`` (default ``run/diagnosis``); the diagnosis and the folder written.
+    """
+    from nnpolicy.experiments.run_folder import CHECKPOINT, locked_run
+
+    out = out if out is not None else run / "diagnosis"
+    with locked_run(run):
+        policy = NNPolicy.load(run / CHECKPOINT)
+        diagnosis = diagnose(policy, episodes)
+        write_diagnosis(
+            diagnosis,
+            out / "diagnosis.json",
+            out / "diagnosis.png",
+            iterations=policy.iterations_done,
+        )
+    return diagnosis, out

@@ -196,6 +196,35 @@ def cell(episodes: Sequence[Episode], threshold: float) -> dict[str, float]:
     }
 
 
+def episode_counts(
+    env_ids: Sequence[str],
+    episodes: int,
+    task_episodes: Sequence[str] = (),
+    out: str | None = None,
+) -> tuple[list[str], dict[str, int]]:
+    """The tasks to measure (``env_ids``, or the five paper tasks when empty) and the episodes
+    per cell of each: ``episodes``, or N for a task named in ``task_episodes`` as ``ID=N``.
+
+    ``out``, when given, must name a ``.md`` file (the JSON goes beside it).
+    """
+    from nnpolicy.envs import TASKS
+
+    ids = list(env_ids) or [task.env_id for task in TASKS if task.paper_task]
+    check_value(episodes, POSITIVE, "--episodes")
+    if out and Path(out).suffix != ".md":
+        raise NNPolicyError(f"--out {out} must name a .md file (the JSON goes beside it)")
+    counts = dict.fromkeys(ids, episodes)
+    for item in task_episodes:
+        env_id, _, number = item.rpartition("=")
+        if env_id not in counts or not number.isdigit() or int(number) < 1:
+            raise NNPolicyError(
+                f"--task-episodes {item!r} must be ID=N for a task measured here and N >= 1, "
+                f"e.g. {ids[0]}=50"
+            )
+        counts[env_id] = int(number)
+    return ids, counts
+
+
 def exploration_table(
     env_ids: Sequence[str],
     episodes: dict[str, int] | int,

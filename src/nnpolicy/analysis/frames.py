@@ -108,3 +108,28 @@ def write_strip(frames: list[np.ndarray], path: Path, title: str, count: int = 6
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=90)
     return path
+
+
+def write_run_video(
+    run: Path, out: Path, *, episodes: int = 1, fps: int = 30, size: int = 240
+) -> tuple[Path, list[str]]:
+    """Film the saved policy of the run folder ``run`` on its first ``episodes`` evaluation
+    episodes, one after the other, into ``out`` (.mp4 or .gif); the file and each episode's
+    outcome (``success`` or ``failure``).
+    """
+    from nnpolicy.experiments.run_folder import CHECKPOINT, read_spec
+    from nnpolicy.validation import Field, check_value
+
+    check_value(episodes, Field("int", minimum=1, maximum=1000), "--episodes")
+    check_value(fps, Field("int", minimum=1, maximum=1000), "--fps")
+    check_value(size, Field("int", minimum=16, maximum=4096), "--size")
+    if out.suffix.lower() not in (".mp4", ".gif"):
+        raise NNPolicyError(f"--out must end in .mp4 or .gif, got {str(out)!r}")
+    read_spec(run)
+    policy = NNPolicy.load(run / CHECKPOINT)
+    frames, outcomes = [], []
+    for number in range(episodes):
+        episode, success = episode_frames(policy, number, size=size)
+        frames.extend(episode)
+        outcomes.append("success" if success else "failure")
+    return write_video(frames, out, fps=fps), outcomes

@@ -217,3 +217,48 @@ def run_study(
             on_plan(requests)
         run_requests(requests, out / "runs", workers=workers, on_start=on_start, on_done=on_done)
     return requests
+
+
+STUDIES = {"full": FULL_STUDY, "quick": QUICK_STUDY}
+"""The studies ``nnpolicy ablate`` runs: the full one, and ``--quick``'s."""
+
+
+def is_study(folder: Path) -> bool:
+    """Whether ``folder`` holds an ablation study: a ``plan.json`` of ablation runs only."""
+    import json
+
+    try:
+        records = json.loads((folder / "plan.json").read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return False
+    return (
+        isinstance(records, list)
+        and bool(records)
+        and all(isinstance(r, dict) and r.get("experiment") == "ablation" for r in records)
+    )
+
+
+def study_of(folder: Path) -> Study:
+    """The study (of ``STUDIES``) whose runs the ``plan.json`` in ``folder`` lists: the one
+    with the most runs of the same names and training settings.
+    """
+    from nnpolicy.experiments.backends import read_plan, request_record
+    from nnpolicy.experiments.reproduce import TRAINING_FIELDS
+
+    planned = {r.name: request_record(r) for r in read_plan(folder / "plan.json")}
+
+    def matching(study: Study) -> int:
+        return sum(
+            1
+            for r in study_requests(study)
+            if r.name in planned
+            and all(planned[r.name][key] == request_record(r)[key] for key in TRAINING_FIELDS)
+        )
+
+    counts = {name: matching(study) for name, study in STUDIES.items()}
+    best = max(counts, key=lambda name: counts[name])
+    if counts[best] == 0:
+        raise NNPolicyError(
+            f"{folder} holds an ablation plan that matches neither the full study nor --quick's"
+        )
+    return STUDIES[best]

@@ -33,7 +33,7 @@ import io
 import json
 import os
 import shutil
-from collections.abc import Callable, Collection, Iterator
+from collections.abc import Callable, Collection, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -473,14 +473,59 @@ def locked_run(folder: Path) -> Iterator[Path]:
         yield folder
 
 
+@dataclass(frozen=True)
+class RunEvaluation:
+    """What ``evaluate_run`` measured: one record per sticky level, as ``evaluations.jsonl``
+    holds them.
+    """
+
+    kind: str
+    env_id: str
+    episodes: int
+    records: list[dict[str, Any]]
+
+
+def evaluate_run(
+    folder: Path, episodes: int = 100, sticky: Sequence[float] = (0.0,)
+) -> RunEvaluation:
+    """Evaluate the saved policy of the run in ``folder`` on ``episodes`` episodes at each
+    ``sticky`` level (the chance of repeating the previous action), and append one record per
+    level to its ``evaluations.jsonl``, holding the run's lock meanwhile.
+    """
+    from nnpolicy.validation import POSITIVE, PROBABILITY, check_value
+
+    check_value(episodes, POSITIVE, "--episodes")
+    for level in sticky:
+        check_value(level, PROBABILITY, "--sticky")
+    with locked_run(folder):
+        policy = NNPolicy.load(folder / CHECKPOINT)
+        records = []
+        for level in sticky:
+            result = policy.evaluate(episodes, sticky=level)
+            records.append(
+                {
+                    "sticky": level,
+                    "episodes": episodes,
+                    "success_rate": result.success_rate,
+                    "return_mean": result.return_mean,
+                    "action_norm_mean": result.action_norm_mean,
+                    "iterations_done": policy.iterations_done,
+                }
+            )
+        append_evaluations(folder, records)
+    return RunEvaluation(policy.kind, policy.env_id, episodes, records)
+
+
 __all__ = [
     "CHECKPOINT",
     "CONFIG_FILE",
     "LOCK_FILE",
     "Run",
+    "RunEvaluation",
     "RunSpec",
     "append_evaluations",
     "continue_training",
+    "evaluate_run",
     "is_finished",
     "locked_run",
     "open_run",

@@ -520,7 +520,7 @@ def export_probe(folder: Path, target: Path) -> Path:
     """Copy a finished probe's plain results (no checkpoints) to ``target``; its card's path.
 
     What is copied is all the card is computed from, so the copy can be committed and its card
-    redrawn anywhere with ``nnpolicy probe --out TARGET --rebuild``. ``target`` must be a new
+    redrawn anywhere with ``nnpolicy report TARGET``. ``target`` must be a new
     folder or an earlier export of a probe with the same settings.
     """
     import shutil

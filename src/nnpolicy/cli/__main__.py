@@ -1,0 +1,7 @@
+"""``python -m nnpolicy.cli``: the ``nnpolicy`` command."""
+
+import sys
+
+from nnpolicy.cli import main
+
+sys.exit(main())

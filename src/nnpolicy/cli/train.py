@@ -1,0 +1,167 @@
+"""``nnpolicy train``: its flags are generated from ``NNConfig``'s fields and docstrings."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from typing import Any
+
+from nnpolicy.cli.common import Help as _Help
+from nnpolicy.cli.common import console, counting_progress
+from nnpolicy.cli.common import env_kwargs as _env_kwargs
+from nnpolicy.cli.common import folder as _folder
+
+METRICS_SHOWN = (
+    ("iteration", "iter", "{:.0f}"),
+    ("eval_success_rate", "eval succ", "{:.2f}"),
+    ("eval_return_mean", "eval ret", "{:.2f}"),
+    ("train_success_rate", "train succ", "{:.2f}"),
+    ("buffer_size", "buffer", "{:.0f}"),
+    ("action_norm_mean", "|a|", "{:.3f}"),
+    ("env_steps", "env steps", "{:,.0f}"),
+    ("wall_time_s", "s", "{:.1f}"),
+)
+
+
+def cmd_train(args: argparse.Namespace) -> None:
+    """Train an NN policy into a run folder."""
+    from nnpolicy.experiments.run_folder import RunSpec, continue_training, open_run
+    from nnpolicy.policies import NNConfig
+
+    folder = _folder(args.out, "--out")
+    given = {name: getattr(args, name) for name in args.defaults if hasattr(args, name)}
+    values = {**args.defaults, **given}
+    config = NNConfig(**{field.name: values[field.name] for field in dataclasses.fields(NNConfig)})
+    spec = RunSpec(
+        args.env, values["policy"], config, values["iterations"], _env_kwargs(values["env_kwargs"])
+    )
+    explicit = {"env_id", *given} - {"iterations"}  # --env is required, so always explicit
+    with open_run(folder, spec, resume=args.resume, force=args.force, explicit=explicit) as run:
+        spec, policy = run.spec, run.policy
+        remaining = max(0, spec.iterations - policy.iterations_done)
+        per_iteration = spec.config.train_episodes + spec.config.eval_episodes
+        console.print(
+            f"[bold]{spec.policy.upper()}[/bold] on {spec.env_id}, seed {spec.config.seed}: "
+            f"{policy.iterations_done} of {spec.iterations} iterations done -> {folder}"
+        )
+        widths = [max(len(label), 7) for _, label, _ in METRICS_SHOWN]
+        console.print(
+            "  ".join(
+                f"{label:>{w}s}" for (_, label, _), w in zip(METRICS_SHOWN, widths, strict=True)
+            )
+        )
+        with counting_progress("episodes", transient=True) as progress:
+            bar = progress.add_task("training", total=remaining * per_iteration)
+
+            def on_iteration(metrics: dict[str, float]) -> None:
+                progress.console.print(
+                    "  ".join(
+                        f"{fmt.format(metrics[key]):>{w}s}"
+                        for (key, _, fmt), w in zip(METRICS_SHOWN, widths, strict=True)
+                    )
+                )
+
+            continue_training(
+                run,
+                on_iteration=on_iteration,
+                on_episodes=lambda count: progress.advance(bar, count),
+            )
+    console.print(
+        f"done: {policy.iterations_done} iterations, buffer {policy.buffer_units()} "
+        f"({policy.buffer.episodes} episodes); files in {folder}"
+    )
+
+
+def _flag(
+    parser: argparse.ArgumentParser,
+    defaults: dict[str, Any],
+    name: str,
+    default: Any,
+    help: str,
+    **kwargs: Any,
+) -> None:
+    """A flag whose absence stays visible after parsing: its default is applied afterwards.
+
+    ``--resume`` refuses a flag given on purpose that contradicts the stored run, so the parser
+    must tell a flag left out from one given with its default value.
+    """
+    dest = name.replace("-", "_")
+    defaults[dest] = default
+    shown = "unset" if default is None else default
+    text = f"{help.rstrip('.')} (default: {shown})".replace("%", "%%")
+    if "metavar" not in kwargs and kwargs.get("choices") is None:
+        kwargs["metavar"] = {int: "N", float: "X"}.get(kwargs.get("type", str), "TEXT")
+    parser.add_argument(f"--{name}", dest=dest, default=argparse.SUPPRESS, help=text, **kwargs)
+
+
+def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    from nnpolicy.policies.config import CONFIG_FIELDS, POLICY_KINDS, NNConfig, field_docs
+
+    train = sub.add_parser(
+        "train",
+        help="train NN-1 or NN-2 into a run folder",
+        description="Train NN-1 or NN-2 into a run folder: each iteration collects training "
+        "episodes (noise on, buffer growing), then evaluates (noise off, buffer frozen), then "
+        "appends its metrics and checkpoints the policy.",
+        formatter_class=_Help,
+    )
+    defaults: dict[str, Any] = {}
+    train.add_argument(
+        "--env",
+        required=True,
+        help="Gymnasium id of the task (required), e.g. nnpolicy/SparseReacher-v0 (any id with "
+        "a Box action space)",
+    )
+    train.add_argument(
+        "--out", required=True, help="Run folder to create, or to continue (required)"
+    )
+    _flag(
+        train,
+        defaults,
+        "policy",
+        "nn1",
+        "NN-1 (nn1): replay the stored episode with the nearest initial state; NN-2 (nn2): every "
+        "step, the action of the nearest stored state history",
+        choices=POLICY_KINDS,
+    )
+    _flag(
+        train,
+        defaults,
+        "iterations",
+        20,
+        "Iterations in all (with --resume, the new target when it is higher)",
+        type=int,
+    )
+    docs = field_docs(NNConfig)
+    types = {"int": int, "float": float, "str": str}
+    for field in dataclasses.fields(NNConfig):
+        rule = CONFIG_FIELDS[field.name]
+        _flag(
+            train,
+            defaults,
+            field.name.replace("_", "-"),
+            field.default,
+            docs.get(field.name, field.name.replace("_", " ")),
+            type=types[rule.kind],
+            choices=rule.choices,
+        )
+    _flag(
+        train,
+        defaults,
+        "env-kwargs",
+        None,
+        "A JSON object of keyword arguments for gymnasium.make, e.g. '{\"sparse\": false}'",
+    )
+    train.add_argument(
+        "--resume",
+        action="store_true",
+        help="Continue the run in --out with its stored settings; a flag given here that "
+        "contradicts them is refused",
+    )
+    train.add_argument(
+        "--force", action="store_true", help="Replace the run that --out holds, from scratch"
+    )
+    train.set_defaults(func=cmd_train, defaults=defaults)
+
+
+add_parser = _add_train_parser
