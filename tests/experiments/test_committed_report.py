@@ -1,4 +1,4 @@
-"""A committed, exported sweep rebuilds its summary.json byte for byte from its files alone."""
+"""A committed, exported sweep rebuilds its summary.json and report.md from its files alone."""
 
 import json
 import shutil
@@ -61,8 +61,14 @@ def test_an_exported_sweep_rebuilds_its_summary_byte_for_byte(tmp_path):
         }
     clone = clone_of(exported, tmp_path / "clone", "docs/results/example")
     (clone / "summary.json").unlink()
+    meta = json.loads((clone / "sweep.json").read_text())
+    meta.update(machine="the machine that ran it", versions="the packages it ran with")
+    (clone / "sweep.json").write_text(json.dumps(meta))
     assert main(["report", str(clone), "--no-frames"]) == 0
     assert (clone / "summary.json").read_bytes() == summary
+    head = (clone / "report.md").read_text().splitlines()[:6]  # where the runs were made
+    assert "- Machine: the machine that ran it" in head
+    assert "- Versions: the packages it ran with" in head
     assert main(["report", str(exported), "--no-frames"]) == 0  # and in place
     assert (exported / "summary.json").read_bytes() == summary
 
@@ -77,9 +83,7 @@ def test_the_committed_reports_rebuild_byte_for_byte(tmp_path, name):
     (clone / "summary.json").unlink()
     assert main(["report", str(clone), "--no-frames"]) == 0
     assert (clone / "summary.json").read_bytes() == committed
-    assert (clone / "report.md").read_text().count("## ") == (
-        folder / "report.md"
-    ).read_text().count("## ")
+    assert (clone / "report.md").read_text() == (folder / "report.md").read_text()
 
 
 def same_numbers(new, old, where=""):

@@ -9,9 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import platform
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -34,25 +31,16 @@ from nnpolicy.analysis.records import (
 )
 from nnpolicy.analysis.stats import FINAL_ITERATIONS, FLAT_GAIN, FLAT_WINDOW
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments import provenance
 from nnpolicy.experiments.backends import is_done, read_plan
 from nnpolicy.experiments.suite import STICKY_LEVELS, RunRequest
 from nnpolicy.validation import Field, check_fields
 
-PACKAGES = (
-    "nnpolicy",
-    "gymnasium",
-    "mujoco",
-    "box2d",
-    "faiss-cpu",
-    "numpy",
-    "scipy",
-    "stable-baselines3",
-    "torch",
-    "ray",
-)
 SWEEP_FIELDS = {
     "command": Field("str", optional=True),
     "scale": Field("str", optional=True),
+    "machine": Field("str", optional=True),
+    "versions": Field("str", optional=True),
 }
 
 
@@ -295,11 +283,15 @@ def write(
     scale_name: str,
     seeds: int,
     frames: bool = True,
+    machine: str | None = None,
+    versions: str | None = None,
 ) -> Path:
     """Gather, draw and write ``report.md`` and ``summary.json`` in ``root``; returns the report.
 
     ``frames=False`` films nothing and shows the strips already in ``figures/`` (an exported
-    sweep keeps them, not the checkpoints they were filmed from).
+    sweep keeps them, not the checkpoints they were filmed from). ``machine`` and ``versions``
+    name where the runs were made (``sweep.json`` records them); without them the report names
+    this machine and its packages.
     """
     sweep = Sweep(root, requests)
     folder = root / "figures"
@@ -341,9 +333,8 @@ def write(
         "below is computed from the run folders under `runs/`; `summary.json` holds them "
         "as records.",
         "",
-        f"- Machine: {platform.platform()}, {platform.machine()}, "
-        f"{os.cpu_count() or 1} CPUs, Python {platform.python_version()}",
-        "- Versions: " + ", ".join(f"{name} {_version(name)}" for name in PACKAGES),
+        f"- Machine: {machine or provenance.machine()}",
+        f"- Versions: {versions or provenance.versions()}",
         *_time_line(run_clocks(sweep)),
         "",
     ]
@@ -367,13 +358,6 @@ def _time_line(seconds: dict[tuple[str, str, str], float]) -> list[str]:
         f"- Time: the finished runs' own clocks (NN iterations, PPO's training) add up to "
         f"{total:.0f} minutes of one core ({parts}; the costliest settings: {named})"
     ]
-
-
-def _version(package: str) -> str:
-    try:
-        return metadata.version(package)
-    except metadata.PackageNotFoundError:
-        return "not installed"
 
 
 def rebuild(root: Path, frames: bool = True) -> Path:
@@ -418,4 +402,6 @@ def write_report(root: Path, frames: bool = True) -> Path:
         meta.get("scale", "unknown"),
         seeds,
         frames,
+        machine=meta.get("machine"),
+        versions=meta.get("versions"),
     )

@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments import provenance
 from nnpolicy.experiments.backends import (
     check_workers,
     is_done,
@@ -157,7 +158,13 @@ def run_sweep(
         )
         name = "custom" if scale is not None else ("quick" if quick else "full")
         write_json_atomic(
-            out / "sweep.json", {"command": _recorded(out, command, runs), "scale": name}
+            out / "sweep.json",
+            {
+                "command": _recorded(out, command, runs),
+                "scale": name,
+                "machine": provenance.machine(),
+                "versions": provenance.versions(),
+            },
         )
         return then(out) if then is not None else out
 
