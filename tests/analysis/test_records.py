@@ -61,11 +61,21 @@ def test_fig2_final_success_and_iterations_to_a_level(tmp_path):
     assert final.mean == pytest.approx(np.mean([0.8, 2.2 / 3]))
     assert (final.paper_value, final.paper_note) == (0.96, "Table 1, 0% noise")
     assert (to50.metric, to50.mean, to50.setting) == (
-        "iterations_to_50",
+        "median_iterations_to_50",
         2.5,
         "seeds reaching 50%: 2",
     )
-    assert (to90.metric, to90.mean, to90.seeds) == ("iterations_to_90", 3.5, 2)
+    assert (to90.metric, to90.mean, to90.seeds) == ("median_iterations_to_90", 3.5, 2)
+
+
+def test_iterations_to_a_level_are_the_median_the_report_prints(tmp_path):
+    runs = [request("fig2", "SparseReacher", "nn1", seed) for seed in range(3)]
+    for run, iteration in zip(runs, [1, 2, 6], strict=True):  # first reaching 90%
+        write_run(tmp_path, run, [0.5] * (iteration - 1) + [0.95] * (7 - iteration))
+    records = {r.metric: r for r in fig2(Sweep(tmp_path, runs)).records}
+    to90 = records["median_iterations_to_90"]
+    assert (to90.mean, to90.seeds) == (2.0, 3)  # the mean would be 3.0
+    assert to90.ci_low <= 2.0 <= to90.ci_high
 
 
 def test_fig2_tasks_in_the_paper_order_and_levels_never_reached(tmp_path):

@@ -3,7 +3,13 @@ import math
 import numpy as np
 import pytest
 
-from nnpolicy.analysis.stats import curve_band, final_value, first_iteration_reaching, mean_ci
+from nnpolicy.analysis.stats import (
+    curve_band,
+    final_value,
+    first_iteration_reaching,
+    mean_ci,
+    median_ci,
+)
 from nnpolicy.errors import NNPolicyError
 
 
@@ -25,6 +31,14 @@ def test_mean_ci_brackets_the_mean_and_shrinks_with_agreement():
     assert mean_ci([0.5, 0.5, 0.5]) == (0.5, 0.5, 0.5)
     narrow = mean_ci([0.59, 0.6, 0.61, 0.6, 0.6])
     assert narrow[2] - narrow[1] < high - low
+
+
+def test_median_ci_brackets_the_median():
+    median, low, high = median_ci([1.0, 1.0, 4.0, 4.0, 5.0])
+    assert median == 4.0 and low <= median <= high
+    assert median_ci([4.0, 4.0]) == (4.0, 4.0, 4.0)
+    with pytest.raises(NNPolicyError, match="NaN"):
+        median_ci([1.0, float("nan")])
 
 
 def test_mean_ci_validates_its_axis():

@@ -29,6 +29,7 @@ from nnpolicy.analysis.stats import (
     flatness,
     is_flat,
     mean_ci,
+    median_ci,
 )
 from nnpolicy.experiments.backends import STICKY_FILE, is_done
 from nnpolicy.experiments.parametric import read_result
@@ -61,8 +62,11 @@ class Record:
     setting: str
     metric: str
     mean: float
+    """The number: the mean over seeds, or the median where ``metric`` begins ``median_``
+    (iterations to a level, over the seeds that reached it, as the report gives it)."""
     ci_low: float
     ci_high: float
+    """The 95% bootstrap interval of that statistic."""
     seeds: int
     paper_value: float | None = None
     paper_note: str = ""
@@ -200,8 +204,8 @@ def fig2(sweep: Sweep) -> Fig2 | None:
                             task,
                             variant,
                             f"seeds reaching {level:.0%}: {len(reached[level])}",
-                            f"iterations_to_{int(level * 100)}",
-                            *mean_ci(reached[level]),
+                            f"median_iterations_to_{int(level * 100)}",
+                            *median_ci(reached[level]),
                             len(reached[level]),
                         )
                     )

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from scipy.stats import bootstrap
@@ -57,23 +58,42 @@ def mean_ci(
     ``values`` must be one number per seed (a 1-D sequence); NaNs are an error, so that a seed
     that never reached a level is counted by the caller rather than silently dropped.
     """
+    return _bootstrap_ci(values, np.mean, "mean_ci", confidence)
+
+
+def median_ci(
+    values: Sequence[float] | np.ndarray, confidence: float = 0.95
+) -> tuple[float, float, float]:
+    """Median of per-seed ``values`` with a percentile-bootstrap confidence interval.
+
+    ``values`` as for ``mean_ci``.
+    """
+    return _bootstrap_ci(values, np.median, "median_ci", confidence)
+
+
+def _bootstrap_ci(
+    values: Sequence[float] | np.ndarray,
+    statistic: Callable[..., Any],
+    name: str,
+    confidence: float,
+) -> tuple[float, float, float]:
     array = np.asarray(values, dtype=np.float64)
     if array.ndim != 1 or len(array) == 0:
         raise NNPolicyError(f"expected one value per seed (a 1-D list), got shape {array.shape}")
     if np.isnan(array).any():
-        raise NNPolicyError("mean_ci got NaN values; count or drop them before")
-    mean = float(array.mean())
+        raise NNPolicyError(f"{name} got NaN values; count or drop them before")
+    value = float(statistic(array))
     if len(array) < 2 or np.all(array == array[0]):
-        return mean, mean, mean
+        return value, value, value
     result = bootstrap(
         (array,),
-        np.mean,
+        statistic,
         confidence_level=confidence,
         n_resamples=2000,
         method="percentile",
         random_state=np.random.default_rng(0),
     )
-    return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
+    return value, float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
 def curve_band(
