@@ -1,6 +1,7 @@
 import dataclasses
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -14,13 +15,35 @@ from nnpolicy.cli import main
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.backends import is_done
 from nnpolicy.experiments.run_folder import read_metrics
-from nnpolicy.experiments.suite import FULL, QUICK, paper_suite
+from nnpolicy.experiments.suite import FIG2_TASKS, FULL, QUICK, paper_suite
 from nnpolicy.reproduction import reproduce
 
 sys.path.insert(0, str(Path(__file__).parent))
 from tiny import SCRIPT, TINY  # noqa: E402
 
 NO_FIG4 = ("fig2", "fig3", "table1")  # Fig. 4's full thresholds are measured by the sweep
+EVERY = dataclasses.replace(
+    TINY,
+    train_episodes=2,
+    eval_episodes=2,
+    sticky_episodes=2,
+    # Fig. 3 and Fig. 4 on the tasks whose episodes are short: Reacher's PPO runs take the
+    # three settings (penalty, no penalty, sparse) and Cart Pole's the one of rllab's Box2D
+    # tasks; Half-Cheetah's would go the same way at twenty times Reacher's episode length
+    ppo_steps={"Reacher": 256, "CartpoleSwingup": 256},
+    taus={"DenseReacher": (-40.0, -30.0)},
+    fig4_iterations={"DenseReacher": 2},
+)
+"""The whole paper sweep at the smallest scale that still writes every figure and table."""
+
+
+@pytest.fixture(scope="module")
+def table1_sweep(tmp_path_factory):
+    """Table 1's sweep at the tiny scale (Sparse Reacher's four runs), made once for the tests
+    that read it; a test that changes a sweep works on a copy."""
+    out = tmp_path_factory.mktemp("table1") / "sweep"
+    reproduce(out, scale=TINY, only=("table1",), workers=1, frames=False)
+    return out
 
 
 def metrics_without_time(folder):
@@ -50,18 +73,25 @@ def test_the_suites_hold_every_experiment_at_five_seeds():
 
 
 def test_the_tiny_suite_produces_every_figure_and_table(tmp_path):
+    """Every experiment of the paper, through a pool of two workers, to the report and its
+    export. The report films nothing here (filming a 1,000-step Half-Cheetah episode costs
+    more than the sweep): the runs it would film are checked below, and filming itself is
+    checked on Table 1's sweep (test_a_sweep_on_an_exported_folder_runs_only_what_is_missing)
+    and in tests/analysis/test_frames.py."""
     pytest.importorskip("stable_baselines3")
-    report = reproduce(tmp_path, scale=TINY, workers=2)
+    from nnpolicy.analysis.records import Sweep, best_final_policies
+    from nnpolicy.experiments.backends import read_plan
+
+    report = reproduce(tmp_path, scale=EVERY, workers=2, frames=False)
     text = report.read_text()
-    for heading in ("## Fig. 2", "## Fig. 3", "## Fig. 4", "## Table 1", "at work"):
+    for heading in ("## Fig. 2", "## Fig. 3", "## Fig. 4", "## Table 1"):
         assert heading in text
-    for figure in (
-        "fig2_success.png",
-        "fig3_action_norms.png",
-        "fig4_threshold.png",
-        "frames_SparseReacher.png",
-    ):
+    for figure in ("fig2_success.png", "fig3_action_norms.png", "fig4_threshold.png"):
         assert (tmp_path / "figures" / figure).read_bytes()[:4] == b"\x89PNG"
+    # the report would film one finished seed-0 run of each of the paper's five tasks
+    filmed = best_final_policies(Sweep(tmp_path, read_plan(tmp_path / "plan.json")))
+    assert [r.task for r in filmed] == list(FIG2_TASKS)
+    assert {(r.experiment, r.seed) for r in filmed} == {("fig2", 0)}
     records = json.loads((tmp_path / "summary.json").read_text())
     assert {r["experiment"] for r in records} == {"fig2", "fig3", "fig4", "table1"}
     # the numbers come from the runs' metrics files
@@ -98,13 +128,14 @@ def test_the_tiny_suite_produces_every_figure_and_table(tmp_path):
     assert main(["report", str(tmp_path), "--export", str(exported)]) == 0
     assert not list(exported.rglob("*.npz"))
     assert json.loads((exported / "summary.json").read_text()) == records
-    assert (exported / "figures" / "frames_SparseReacher.png").is_file()
+    assert sorted(p.name for p in (exported / "figures").iterdir()) == sorted(
+        p.name for p in (tmp_path / "figures").iterdir()
+    )
 
 
-def test_ray_and_local_backends_give_identical_metrics(tmp_path):
+def test_ray_and_local_backends_give_identical_metrics(tmp_path, table1_sweep):
     pytest.importorskip("ray")
-    local, remote = tmp_path / "local", tmp_path / "ray"
-    reproduce(local, scale=TINY, only=("table1",), workers=2, frames=False)
+    local, remote = table1_sweep, tmp_path / "ray"
     reproduce(remote, scale=TINY, only=("table1",), workers=2, backend="ray", frames=False)
     requests = paper_suite(TINY, only=("table1",))
     assert len(requests) == 4
@@ -117,7 +148,7 @@ def test_ray_and_local_backends_give_identical_metrics(tmp_path):
         ).read_text()
 
 
-def test_a_killed_sweep_finishes_only_the_missing_runs(tmp_path):
+def test_a_killed_sweep_finishes_only_the_missing_runs(tmp_path, table1_sweep):
     out = tmp_path / "sweep"
     script = SCRIPT.format(here=str(Path(__file__).parent))
     requests = paper_suite(TINY, only=("table1",))
@@ -137,19 +168,19 @@ def test_a_killed_sweep_finishes_only_the_missing_runs(tmp_path):
     assert all(is_done(r, out / "runs" / r.name) for r in requests)
     for name, stamp in stamps.items():
         assert (out / "runs" / name / "metrics.jsonl").stat().st_mtime_ns == stamp
-    whole = tmp_path / "whole"
-    reproduce(whole, scale=TINY, only=("table1",), workers=1, frames=False)
-    for request in requests:
+    for request in requests:  # the same numbers as a sweep that was never stopped
         assert metrics_without_time(out / "runs" / request.name) == metrics_without_time(
-            whole / "runs" / request.name
+            table1_sweep / "runs" / request.name
         )
 
 
-def test_a_folder_of_another_sweep_is_refused(tmp_path):
-    reproduce(tmp_path, scale=TINY, only=("table1",), workers=1, frames=False)
+def test_a_folder_of_another_sweep_is_refused(tmp_path, table1_sweep):
+    sweep = tmp_path / "sweep"
+    shutil.copytree(table1_sweep, sweep)
     other = TINY.__class__(**{**TINY.__dict__, "train_episodes": 5})
     with pytest.raises(NNPolicyError, match="other settings"):
-        reproduce(tmp_path, scale=other, only=("table1",), workers=1, frames=False)
+        reproduce(sweep, scale=other, only=("table1",), workers=1, frames=False)
+    assert (sweep / "plan.json").read_text() == (table1_sweep / "plan.json").read_text()
 
 
 def test_fig4_thresholds_are_placed_on_the_measured_exploring_returns(tmp_path):
@@ -231,13 +262,19 @@ def test_a_damaged_exploration_returns_file_is_named_not_used(tmp_path):
     assert (tmp_path / RETURNS_FILE).read_text() == '{"DenseReacher": "many"}'  # left as found
 
 
-def test_a_sweep_on_an_exported_folder_runs_only_what_is_missing_or_named(tmp_path):
-    import shutil
-
+def test_a_sweep_on_an_exported_folder_runs_only_what_is_missing_or_named(
+    tmp_path, table1_sweep
+):
     sweep, exported, again = tmp_path / "sweep", tmp_path / "exported", tmp_path / "again"
-    reproduce(sweep, scale=TINY, only=("table1",), workers=1, frames=False)
-    reproduce(sweep, scale=TINY, only=("table1",), workers=1)  # films the best policies
+    shutil.copytree(table1_sweep, sweep)
+    stamps = {path: path.stat().st_mtime_ns for path in sweep.rglob("metrics.jsonl")}
+    report = reproduce(sweep, scale=TINY, only=("table1",), workers=1)  # films the best policy
+    assert {path: path.stat().st_mtime_ns for path in sweep.rglob("metrics.jsonl")} == stamps
+    assert "## The final policies at work" in report.read_text()
+    strip = sweep / "figures" / "frames_SparseReacher.png"
+    assert strip.read_bytes()[:4] == b"\x89PNG"
     assert main(["report", str(sweep), "--export", str(exported)]) == 0
+    assert (exported / "figures" / strip.name).read_bytes() == strip.read_bytes()
     shutil.copytree(exported, again)
     stamps = {path: path.stat().st_mtime_ns for path in again.rglob("metrics.jsonl")}
     # finished exported runs (no checkpoints) are kept, and their strip with them
