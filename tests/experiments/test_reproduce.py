@@ -262,9 +262,7 @@ def test_a_damaged_exploration_returns_file_is_named_not_used(tmp_path):
     assert (tmp_path / RETURNS_FILE).read_text() == '{"DenseReacher": "many"}'  # left as found
 
 
-def test_a_sweep_on_an_exported_folder_runs_only_what_is_missing_or_named(
-    tmp_path, table1_sweep
-):
+def test_a_sweep_on_an_exported_folder_runs_only_what_is_missing_or_named(tmp_path, table1_sweep):
     sweep, exported, again = tmp_path / "sweep", tmp_path / "exported", tmp_path / "again"
     shutil.copytree(table1_sweep, sweep)
     stamps = {path: path.stat().st_mtime_ns for path in sweep.rglob("metrics.jsonl")}
