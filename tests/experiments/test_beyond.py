@@ -86,7 +86,9 @@ SMALL = (
 
 def test_the_section_sets_each_setting_beside_the_paper_s_from_the_runs(tmp_path, monkeypatch):
     monkeypatch.setattr(beyond, "COMPARISONS", SMALL)
-    scale = dataclasses.replace(QUICK, train_episodes=6, eval_episodes=4, beyond_iterations=None)
+    scale = dataclasses.replace(
+        QUICK, train_episodes=6, eval_episodes=4, sticky_episodes=4, beyond_iterations=None
+    )
     assert isinstance(scale, Scale)
     report = reproduce(tmp_path, scale=scale, only=("beyond",), workers=1, frames=False)
     text = report.read_text()

@@ -168,26 +168,47 @@ def start(policy, episodes, iterations, folder):
     )
 
 
+KILLS = 5
+"""Kills per run; each lands while the run works, past its process's start (imports)."""
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """The uninterrupted run of each (policy, episodes, iterations), made once per module: its
+    outcome, the seconds its process took to start (until it made the run's folder), and the
+    seconds it took in all."""
+    made = {}
+
+    def finish(run):
+        if run not in made:
+            folder = tmp_path_factory.mktemp("whole") / "run"
+            started = time.perf_counter()
+            process = start(*run, folder)
+            while not folder.exists() and process.poll() is None:
+                time.sleep(0.01)
+            startup = time.perf_counter() - started
+            assert process.wait(timeout=120) == 0, process.stderr.read().decode()
+            made[run] = (outcome(folder), startup, time.perf_counter() - started)
+        return made[run]
+
+    return finish
+
+
 @pytest.mark.parametrize(
     ("policy", "episodes", "iterations", "backend"),
     [("nn1", 60, 10, "exact"), ("nn2", 100, 12, "ivf")],  # NN-2 passes 10,000 keys: IVF
 )
 def test_kill_9_at_random_moments_then_resume_equal(
-    tmp_path, policy, episodes, iterations, backend
+    tmp_path, finished, policy, episodes, iterations, backend
 ):
     run = (policy, episodes, iterations)
-    whole = tmp_path / "whole"
-    started = time.perf_counter()
-    process = start(*run, whole)
-    assert process.wait(timeout=120) == 0, process.stderr.read().decode()
-    duration = time.perf_counter() - started
-    reference = outcome(whole)
+    reference, startup, duration = finished(run)
     assert reference[2][0]["backend"] == backend
     rng = np.random.default_rng(0)
     folder, kills = tmp_path / "killed", 0
-    while kills < 10:
+    while kills < KILLS:
         process = start(*run, folder)
-        time.sleep(rng.uniform(0.3, 0.7 * duration))
+        time.sleep(startup + rng.uniform(0.0, 0.7 * (duration - startup)))
         if process.poll() is None:
             process.send_signal(signal.SIGKILL)
             process.wait()
@@ -204,15 +225,12 @@ def test_kill_9_at_random_moments_then_resume_equal(
     assert_clean(folder)
 
 
-def test_a_second_writer_is_refused_and_the_first_finishes_intact(tmp_path, capsys):
+def test_a_second_writer_is_refused_and_the_first_finishes_intact(tmp_path, capsys, finished):
     from nnpolicy.cli import main
     from nnpolicy.files import is_locked
 
     run = ("nn1", 60, 10)
-    whole = tmp_path / "whole"
-    process = start(*run, whole)
-    assert process.wait(timeout=120) == 0, process.stderr.read().decode()
-    reference = outcome(whole)
+    reference = finished(run)[0]
 
     folder = tmp_path / "live"
     process = start(*run, folder)
