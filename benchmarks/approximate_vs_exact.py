@@ -32,7 +32,7 @@ def main() -> None:
         finals, described = [], {}
         for seed in range(args.seeds):
             rows: list[dict[str, float]] = []
-            policy = NN2(args.env, NNConfig(seed=seed, index=kind))
+            policy = NN2(args.env, NNConfig().with_options(seed=seed, index=kind))
             policy.learn(args.iterations, callback=rows.append)
             finals.append(final_value(rows, "eval_success_rate"))
             described = policy.index.describe()

@@ -41,7 +41,9 @@ def random_episodes(policy: NNPolicy, count: int, iteration: int) -> list[Episod
 
 def cheetah_nn2(index: str = "auto") -> NN2:
     """NN-2 on Sparse Half-Cheetah with short episodes, in batches of 100, seed 0."""
-    config = NNConfig(batch_episodes=100, seed=0, max_episode_steps=EPISODE_STEPS, index=index)
+    config = NNConfig().with_options(
+        batch_episodes=100, seed=0, max_episode_steps=EPISODE_STEPS, index=index
+    )
     return NN2(CHEETAH, config)
 
 

@@ -251,7 +251,7 @@ CLI_CASES = [
     (
         "meta config noise",
         ["evaluate", "run"],
-        edit_json(META, set_config("noise", "pink")),
+        edit_json(META, set_config("exploration", {"noise": "pink"})),
         "noise must be one of",
     ),
     (
@@ -563,9 +563,13 @@ API_CASES = [
     ("seed bool", lambda r: NNConfig(seed=True), "seed must be a whole"),
     ("threshold nan", lambda r: NNConfig(threshold=float("nan")), "threshold must be a finite"),
     ("history float", lambda r: NNConfig(history=1.5), "history must be a whole"),
-    ("noise number", lambda r: NNConfig(noise=3), "noise must be a string"),
-    ("index unknown", lambda r: NNConfig(index="x"), "index must be one of"),
-    ("simulator unknown", lambda r: NNConfig(simulator="x"), "simulator must be one of"),
+    ("noise number", lambda r: NNConfig().with_options(noise=3), "noise must be a string"),
+    ("index unknown", lambda r: NNConfig().with_options(index="x"), "index must be one of"),
+    (
+        "simulator unknown",
+        lambda r: NNConfig().with_options(simulator="x"),
+        "simulator must be one of",
+    ),
     ("eval episodes huge", lambda r: NNConfig(eval_episodes=10**12), "eval_episodes must be <="),
     ("config from a list", lambda r: NNConfig.from_dict([1]), "must be a JSON object"),
     ("discrete env", lambda r: NN1("CartPole-v1"), "Discrete"),

@@ -180,19 +180,23 @@ def test_version_and_a_real_description(capsys):
 
 
 def test_every_train_flag_shows_its_meaning_and_default_from_the_config(capsys):
-    import dataclasses
-
-    from nnpolicy.policies import NNConfig
-    from nnpolicy.policies.config import field_docs
+    from nnpolicy.policies.config import OPTIONS
 
     assert main(["train", "--help"]) == 0
-    out = "".join(capsys.readouterr().out.split())  # argparse wraps lines, even at hyphens
-    docs = field_docs(NNConfig)
-    for field in dataclasses.fields(NNConfig):
-        flag = "--" + field.name.replace("_", "-")
-        shown = "unset" if field.default is None else field.default
-        expected = f"{docs[field.name].rstrip('.')} (default: {shown})"
+    text = capsys.readouterr().out
+    out = "".join(text.split())  # argparse wraps lines, even at hyphens
+    for option in OPTIONS:
+        flag = "--" + option.flag.replace("_", "-")
+        shown = "unset" if option.default is None else option.default
+        expected = f"{option.help.rstrip('.')} (default: {shown})"
         assert flag in out and "".join(expected.split()) in out, flag
+    # grouped as the options are: the paper's protocol first, then each group beyond it
+    headings = [line for line in text.splitlines() if line and not line.startswith(" ")]
+    assert headings.index("the paper's protocol:") < headings.index(
+        "beyond the paper: exploration:"
+    )
+    for section in ("admission", "NN-1 retrieval", "NN-2 retrieval", "keys", "engine"):
+        assert f"beyond the paper: {section}:" in headings
     for flag in ("--policy", "--iterations", "--env-kwargs", "--resume", "--force"):
         assert flag in out
     assert "{auto,gymnasium}" in out and "{ou,gaussian,none,coloured}" in out

@@ -24,7 +24,9 @@ def test_approximate_search_keeps_nn2_within_noise_of_exact():
         values = []
         for seed in range(2):
             rows = []
-            NN2(REACHER, NNConfig(seed=seed, index=kind)).learn(20, callback=rows.append)
+            NN2(REACHER, NNConfig().with_options(seed=seed, index=kind)).learn(
+                20, callback=rows.append
+            )
             values.append(final_value(rows, "eval_success_rate"))
         finals[kind] = np.mean(values)
     # two seeds x three iterations x 100 episodes: a binomial standard error of about 0.02

@@ -35,7 +35,9 @@ def test_an_empty_buffer_has_nothing_to_diagnose():
 
 def test_success_is_judged_as_the_policy_judges_it():
     # PointMass's return is 1 on success, so a threshold of 5 would call every episode a failure
-    config = NNConfig(train_episodes=30, eval_episodes=0, seed=3, success="info", threshold=5.0)
+    config = NNConfig().with_options(
+        train_episodes=30, eval_episodes=0, seed=3, success="info", threshold=5.0
+    )
     policy = NN1(POINT, config).learn(2)
     summary = diagnose(policy, 40).summary()
     assert summary["success_rate"] == policy.evaluate(40).success_rate > 0

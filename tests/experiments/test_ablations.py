@@ -93,7 +93,7 @@ def test_a_search_check_evaluates_the_final_policy_with_both_searches(tmp_path, 
     from nnpolicy.experiments.suite import RunRequest
     from nnpolicy.policies import NNConfig, NNPolicy
 
-    config = NNConfig(train_episodes=20, eval_episodes=12, seed=0, index=index)
+    config = NNConfig().with_options(train_episodes=20, eval_episodes=12, seed=0, index=index)
     request = RunRequest(
         name="run",
         experiment="ablation",

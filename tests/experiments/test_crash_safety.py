@@ -45,7 +45,9 @@ class Boundaries:
 
 
 def spec(policy, index="auto", iterations=3, seed=4):
-    config = NNConfig(train_episodes=20, eval_episodes=10, batch_episodes=5, seed=seed, index=index)
+    config = NNConfig().with_options(
+        train_episodes=20, eval_episodes=10, batch_episodes=5, seed=seed, index=index
+    )
     return RunSpec(POINT, policy, config, iterations, {})
 
 

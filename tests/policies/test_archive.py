@@ -77,16 +77,18 @@ def test_returning_rows_replay_the_nearest_archived_prefix():
 
 
 def car(**settings) -> NNPolicy:
+    archive = {"archive_size": 4, "archive_share": 0.6}
+    if settings.get("archive_size") == 0:  # no archive: its share would be refused
+        archive = {}
     config = dict(
-        archive_size=4,
-        archive_share=0.6,
+        **archive,
         train_episodes=8,
         eval_episodes=3,
         batch_episodes=4,
         max_episode_steps=60,  # random actions never reach the flag this soon
         seed=2,
     )
-    return NN1(CAR, NNConfig(**{**config, **settings}))
+    return NN1(CAR, NNConfig().with_options(**{**config, **settings}))
 
 
 def test_exploring_episodes_return_as_their_own_draw_says():
@@ -127,10 +129,10 @@ def test_evaluation_is_unaffected_by_the_archive():
 def test_a_saved_archive_resumes_as_an_uninterrupted_run(tmp_path, cls):
     settings = dict(archive_size=3, archive_share=0.7, train_episodes=8, eval_episodes=2)
     settings.update(batch_episodes=4, max_episode_steps=50, seed=1)
-    whole = cls(CAR, NNConfig(**settings))
+    whole = cls(CAR, NNConfig().with_options(**settings))
     rows = []
     whole.learn(3, callback=rows.append)
-    part = cls(CAR, NNConfig(**settings))
+    part = cls(CAR, NNConfig().with_options(**settings))
     part.learn(1)
     part.save(tmp_path / "p")
     saved = json.loads((tmp_path / "p" / "policy.json").read_text())
@@ -163,7 +165,7 @@ def test_a_damaged_archive_is_refused_in_one_line(tmp_path):
             NNPolicy.load(tmp_path / "p")
         assert "\n" not in str(caught.value)
     broken = json.loads(json.dumps(meta))
-    broken["config"]["archive_size"] = 0
+    broken["config"]["exploration"]["archive"] = None
     path.write_text(json.dumps(broken))
     with pytest.raises(NNPolicyError, match="archive_size is 0"):
         NNPolicy.load(tmp_path / "p")
@@ -174,8 +176,10 @@ def test_a_damaged_archive_is_refused_in_one_line(tmp_path):
     [{"archive_size": -1}, {"archive_share": 1.5}, {"archive_cell": 0.0}, {"archive_size": 0.5}],
 )
 def test_bad_archive_settings_are_one_line_errors(settings):
+    if "archive_size" not in settings:
+        settings = {**settings, "archive_size": 2}
     with pytest.raises(NNPolicyError, match="archive") as caught:
-        NNConfig(**settings)
+        NNConfig().with_options(**settings)
     assert "\n" not in str(caught.value)
 
 
@@ -185,3 +189,8 @@ def test_without_an_archive_nothing_is_measured_or_saved(tmp_path):
     policy.learn(1)
     policy.save(tmp_path / "p")
     assert "archive" not in json.loads((tmp_path / "p" / "policy.json").read_text())
+
+
+def test_an_archive_setting_without_an_archive_is_refused():
+    with pytest.raises(NNPolicyError, match="archive_share applies only with archive_size above 0"):
+        NNConfig().with_options(archive_share=0.3)

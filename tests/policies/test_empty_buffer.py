@@ -64,7 +64,7 @@ def test_the_uniform_cells_are_the_training_episodes_of_an_empty_buffer():
 @pytest.mark.parametrize("name", ["ou-dt1-s1", "pink-s0.2", "uniform-hold8-32"])
 def test_each_row_is_what_its_config_trains_with_while_the_buffer_is_empty(name):
     kind = BY_NAME[name]
-    config = NNConfig(seed=1, max_episode_steps=60, **kind.config())
+    config = NNConfig().with_options(seed=1, max_episode_steps=60, **kind.config())
     policy = NN1(CAR, config)  # nothing reaches the flag in 60 steps
     trained = policy.run_episodes(4, TRAIN, 0, explore=True)
     assert policy.buffer.episodes == 0
@@ -86,7 +86,7 @@ def test_each_row_is_what_its_config_trains_with_while_the_buffer_is_empty(name)
 def test_episode_k_is_training_episode_k_mod_100_of_iteration_k_div_100():
     kind = BY_NAME["gaussian-s0.2"]
     episodes = kind_episodes(POINT, kind, 102, seed=3)
-    policy = NN1(POINT, NNConfig(seed=3, noise="gaussian", empty_buffer="noise"))
+    policy = NN1(POINT, NNConfig().with_options(seed=3, noise="gaussian", empty_buffer="noise"))
     for k in (0, 99, 100, 101):
         plan = plan_episode(
             3,
@@ -151,7 +151,7 @@ def test_the_explore_command_writes_the_page_and_its_json(tmp_path, capsys):
 
 # ----- the empty_buffer option --------------------------------------------------------------
 def test_empty_buffer_noise_explores_with_the_noise_alone_and_evaluation_is_unchanged():
-    config = NNConfig(
+    config = NNConfig().with_options(
         empty_buffer="noise",
         noise="ou",
         ou_dt=1.0,
@@ -175,8 +175,15 @@ def test_empty_buffer_noise_explores_with_the_noise_alone_and_evaluation_is_unch
 
 
 def test_empty_buffer_ou_dt_sets_the_time_step_only_while_the_buffer_is_empty():
-    apart = NN1(CAR, NNConfig(empty_buffer="noise", empty_buffer_sigma=1.0, empty_buffer_ou_dt=1.0))
-    shared = NN1(CAR, NNConfig(empty_buffer="noise", empty_buffer_sigma=1.0, ou_dt=1.0))
+    apart = NN1(
+        CAR,
+        NNConfig().with_options(
+            empty_buffer="noise", empty_buffer_sigma=1.0, empty_buffer_ou_dt=1.0
+        ),
+    )
+    shared = NN1(
+        CAR, NNConfig().with_options(empty_buffer="noise", empty_buffer_sigma=1.0, ou_dt=1.0)
+    )
     default = NN1(CAR, NNConfig())
     rng = np.random.default_rng
     # while empty: the process of dt 1; once something is stored: the paper's dt 0.01
@@ -197,8 +204,10 @@ def test_empty_buffer_share_mixes_the_noise_alone_with_the_paper_s_uniform_actio
     uniform = NN1(CAR, NNConfig(seed=6, max_episode_steps=60)).run_episodes(
         12, TRAIN, 0, explore=True
     )
-    alone = NN1(CAR, NNConfig(**noise)).run_episodes(12, TRAIN, 0, explore=True)
-    mixed_policy = NN1(CAR, NNConfig(empty_buffer_share=0.5, batch_episodes=5, **noise))
+    alone = NN1(CAR, NNConfig().with_options(**noise)).run_episodes(12, TRAIN, 0, explore=True)
+    mixed_policy = NN1(
+        CAR, NNConfig().with_options(empty_buffer_share=0.5, batch_episodes=5, **noise)
+    )
     mixed = mixed_policy.run_episodes(12, TRAIN, 0, explore=True)
     chosen = [share_draw(6, TRAIN, 0, n) < 0.5 for n in range(12)]
     assert 0 < sum(chosen) < 12
@@ -206,7 +215,7 @@ def test_empty_buffer_share_mixes_the_noise_alone_with_the_paper_s_uniform_actio
         like = alone[number] if chosen[number] else uniform[number]
         np.testing.assert_array_equal(episode.actions, like.actions)
     # share 0 is the paper's exploration exactly
-    none = NN1(CAR, NNConfig(empty_buffer_share=0.0, **noise)).run_episodes(
+    none = NN1(CAR, NNConfig().with_options(empty_buffer_share=0.0, **noise)).run_episodes(
         12, TRAIN, 0, explore=True
     )
     for one, other in zip(none, uniform, strict=True):
@@ -218,10 +227,13 @@ def test_once_an_episode_is_stored_exploration_is_the_paper_s(cls):
     common = dict(
         noise="coloured", noise_beta=2.0, train_episodes=20, eval_episodes=5, batch_episodes=5
     )
-    noisy = cls(POINT, NNConfig(empty_buffer="noise", empty_buffer_sigma=1.0, seed=3, **common))
+    noisy = cls(
+        POINT,
+        NNConfig().with_options(empty_buffer="noise", empty_buffer_sigma=1.0, seed=3, **common),
+    )
     noisy.learn(1)
     assert noisy.buffer.episodes > 0
-    plain = cls(POINT, NNConfig(seed=3, **common))
+    plain = cls(POINT, NNConfig().with_options(seed=3, **common))
     plain.buffer = noisy.buffer
     plain.rebuild_index()
     one = noisy.run_episodes(5, TRAIN, 1, explore=True)
@@ -234,7 +246,7 @@ def test_once_an_episode_is_stored_exploration_is_the_paper_s(cls):
 
 def test_empty_buffer_noise_finds_mountain_car_s_flag_where_uniform_does_not():
     kind = BY_NAME["ou-dt1-s1"]
-    found = NN1(CAR, NNConfig(train_episodes=40, eval_episodes=0, **kind.config()))
+    found = NN1(CAR, NNConfig().with_options(train_episodes=40, eval_episodes=0, **kind.config()))
     uniform = NN1(CAR, NNConfig(train_episodes=40, eval_episodes=0))
     found.learn(1)
     uniform.learn(1)
@@ -264,17 +276,16 @@ def test_empty_buffer_noise_finds_mountain_car_s_flag_where_uniform_does_not():
 )
 def test_bad_empty_buffer_settings_are_one_line_errors(settings, message):
     with pytest.raises(NNPolicyError, match=message) as caught:
-        NNConfig(**settings)
+        NNConfig().with_options(**settings)
     assert "\n" not in str(caught.value)
 
 
 def test_a_config_saved_before_the_option_loads_as_the_paper_s():
-    data = NNConfig().to_dict()
+    data = NNConfig().flat()  # the flat form run folders were saved in
     del data["empty_buffer"], data["empty_buffer_sigma"], data["empty_buffer_ou_dt"]
     del data["empty_buffer_share"]
     config = NNConfig.from_dict(data)
-    assert config.empty_buffer == "uniform" and config.empty_buffer_sigma is None
-    assert config.empty_buffer_ou_dt is None and config.empty_buffer_share == 1.0
+    assert config == NNConfig() and config.exploration is None
 
 
 def test_the_committed_table_recomputes_and_its_page_is_its_json():

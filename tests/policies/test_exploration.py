@@ -45,7 +45,9 @@ def test_coloured_noise_steps_have_standard_deviation_sigma(beta):
 
 
 def test_a_training_episode_draws_its_coloured_noise_from_its_own_generator():
-    policy = NN1(CAR, NNConfig(noise="coloured", noise_sigma=0.4, noise_beta=1.5, seed=3))
+    policy = NN1(
+        CAR, NNConfig().with_options(noise="coloured", noise_sigma=0.4, noise_beta=1.5, seed=3)
+    )
     plan = plan_episode(
         3, TRAIN, 2, 7, steps=100, action_space=policy.action_space, noise_fn=noise_fn(policy, True)
     )
@@ -65,7 +67,9 @@ def test_a_training_episode_draws_its_coloured_noise_from_its_own_generator():
 
 
 def test_coloured_noise_trains_and_predict_refuses_to_draw_it_step_by_step():
-    policy = NN1(POINT, NNConfig(noise="coloured", train_episodes=40, eval_episodes=5, seed=0))
+    policy = NN1(
+        POINT, NNConfig().with_options(noise="coloured", train_episodes=40, eval_episodes=5, seed=0)
+    )
     policy.learn(2)
     assert policy.buffer.episodes > 0
     observation = np.zeros(4)
@@ -94,7 +98,9 @@ def runs(actions: np.ndarray) -> list[int]:
 
 
 def test_random_actions_of_an_empty_buffer_are_held_for_the_drawn_lengths():
-    config = NNConfig(explore_repeat_min=5, explore_repeat_max=12, max_episode_steps=90, seed=2)
+    config = NNConfig().with_options(
+        explore_repeat_min=5, explore_repeat_max=12, max_episode_steps=90, seed=2
+    )
     policy = NN1(CAR, config)  # random actions never reach the flag in 90 steps
     episodes = policy.run_episodes(6, TRAIN, 0, explore=True)
     assert policy.buffer.episodes == 0
@@ -115,7 +121,7 @@ def test_random_actions_of_an_empty_buffer_are_held_for_the_drawn_lengths():
 
 
 def test_noise_is_held_and_the_episode_keeps_its_other_draws():
-    policy = NN1(POINT, NNConfig(noise="gaussian"))
+    policy = NN1(POINT, NNConfig().with_options(noise="gaussian"))
     make = noise_fn(policy, True)
     args = dict(steps=30, action_space=policy.action_space, noise_fn=make)
     plain = plan_episode(0, TRAIN, 1, 4, **args)
@@ -130,7 +136,10 @@ def test_noise_is_held_and_the_episode_keeps_its_other_draws():
 
 
 def test_evaluation_is_unaffected_by_exploration_holds():
-    held = NN1(POINT, NNConfig(explore_repeat_min=3, explore_repeat_max=6, train_episodes=40))
+    held = NN1(
+        POINT,
+        NNConfig().with_options(explore_repeat_min=3, explore_repeat_max=6, train_episodes=40),
+    )
     plain = NN1(POINT, NNConfig(train_episodes=40))
     # an empty buffer: evaluation's random actions are not held
     for one, other in zip(evaluation_episodes(held, 5), evaluation_episodes(plain, 5), strict=True):
@@ -167,7 +176,7 @@ def top_k(returns, k):
 @pytest.mark.parametrize("cls", [NN1, NN2])
 def test_top_k_keeps_the_best_episodes_and_never_admits_below_the_bar(cls):
     tau, k = -35.0, 6
-    config = NNConfig(
+    config = NNConfig().with_options(
         threshold=tau,
         threshold_rule="top-k",
         threshold_k=k,
@@ -222,7 +231,7 @@ def test_buffer_keeps_chosen_episodes_in_order():
 
 @pytest.mark.parametrize(("cls", "index"), [(NN1, "exact"), (NN2, "ivf"), (NN2, "hnsw")])
 def test_a_saved_and_loaded_top_k_policy_continues_as_an_uninterrupted_one(tmp_path, cls, index):
-    config = NNConfig(
+    config = NNConfig().with_options(
         threshold=-40.0,
         threshold_rule="top-k",
         threshold_k=4,
@@ -293,7 +302,7 @@ def test_a_checkpoint_whose_bar_is_below_tau_is_refused(tmp_path):
 )
 def test_bad_values_give_one_line_errors(values, message):
     with pytest.raises(NNPolicyError) as error:
-        NNConfig(**values)
+        NNConfig().with_options(**values)
     assert message in str(error.value) and "\n" not in str(error.value)
 
 

@@ -12,13 +12,13 @@ def test_plain_distance_by_default():
 
 
 def test_nn1_weights_are_the_inverse_spread_of_initial_observations():
-    policy = NN1(REACHER, NNConfig(key_scale="std", seed=3))
+    policy = NN1(REACHER, NNConfig().with_options(key_scale="std", seed=3))
     env = policy.make_env()
     rng = np.random.default_rng([3, 4])
     firsts = np.array([env.reset(seed=int(rng.integers(2**31)))[0] for _ in range(RESETS)])
     np.testing.assert_allclose(policy.key_weights, 1.0 / firsts.std(axis=0))
     # the same seed measures the same weights; a velocity varies far less than an angle at reset
-    again = NN1(REACHER, NNConfig(key_scale="std", seed=3)).key_weights
+    again = NN1(REACHER, NNConfig().with_options(key_scale="std", seed=3)).key_weights
     np.testing.assert_array_equal(policy.key_weights, again)
     assert policy.key_weights[6] > 10 * policy.key_weights[2]
 
@@ -38,7 +38,7 @@ def test_weights_change_which_memory_is_nearest():
 
 @pytest.mark.parametrize("cls", [NN1, NN2])
 def test_a_saved_scaled_policy_acts_as_the_live_one(cls, tmp_path):
-    config = NNConfig(key_scale="std", train_episodes=30, eval_episodes=0, seed=1)
+    config = NNConfig().with_options(key_scale="std", train_episodes=30, eval_episodes=0, seed=1)
     policy = cls("nnpolicy/PointMass-v0", config).learn(2)
     policy.save(tmp_path / "p")
     loaded = NNPolicy.load(tmp_path / "p")

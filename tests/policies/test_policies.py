@@ -69,7 +69,7 @@ def test_nn2_in_an_episode_queries_the_same_histories_the_buffer_stores():
 def test_same_seed_same_metrics_and_batching_does_not_change_evaluation():
     def metrics(**overrides):
         rows = []
-        config = NNConfig(train_episodes=30, eval_episodes=30, seed=7, **overrides)
+        config = NNConfig().with_options(train_episodes=30, eval_episodes=30, seed=7, **overrides)
         policy = NN2(POINT, config).learn(3, callback=rows.append)
         for row in rows:
             row.pop("wall_time_s")
@@ -198,7 +198,7 @@ def test_bad_config_values_are_refused():
     with pytest.raises(NNPolicyError, match="train_episodes"):
         NNConfig(train_episodes=-1)
     with pytest.raises(NNPolicyError, match="noise"):
-        NNConfig(noise="pink")
+        NNConfig().with_options(noise="pink")
     with pytest.raises(NNPolicyError, match="iterations"):
         NN1(POINT).learn(-2)
 

@@ -84,7 +84,9 @@ def test_stochastic_actions_add_the_configured_noise(trained):
     rng = copy.deepcopy(trained._predict_rng)
     state, expected, noise = None, [], None
     for _ in range(5):
-        noise = episode_noise(c.noise, rng, 1, 2, c.noise_sigma, c.ou_theta, c.ou_dt, noise)[0]
+        noise = episode_noise(
+            c.exploring.noise, rng, 1, 2, c.noise_sigma, c.ou_theta, c.ou_dt, noise
+        )[0]
         plain, _ = trained.predict(observation, state)
         expected.append(np.clip(plain + noise, -1, 1))
         action, state = trained.predict(observation, state, deterministic=False)
@@ -92,7 +94,9 @@ def test_stochastic_actions_add_the_configured_noise(trained):
     # a row's process restarts at zero with its episode
     rng_before = copy.deepcopy(trained._predict_rng)
     restart, _ = trained.predict(observation, state, episode_start=True, deterministic=False)
-    first = episode_noise(c.noise, rng_before, 1, 2, c.noise_sigma, c.ou_theta, c.ou_dt)[0]
+    first = episode_noise(c.exploring.noise, rng_before, 1, 2, c.noise_sigma, c.ou_theta, c.ou_dt)[
+        0
+    ]
     plain, _ = trained.predict(observation)
     assert np.array_equal(restart, np.clip(plain + first, -1, 1))
 

@@ -10,8 +10,8 @@ import pytest
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NN1, NN2, Buffer, NNConfig, NNPolicy
-from nnpolicy.policies.config import PRUNE_AFTER_REPLAYS
 from nnpolicy.policies.neighbours import chosen_candidates
+from nnpolicy.policies.options import PRUNE_AFTER_REPLAYS
 
 POINT = "nnpolicy/PointMass-v0"
 
@@ -72,7 +72,7 @@ def test_one_candidate_is_the_papers_nearest_episode_whatever_the_rule():
     paper_rows = []
     paper.learn(3, callback=paper_rows.append)
     for rule in ("reliable", "least-effort"):
-        single = NN1(POINT, NNConfig(**{**config.to_dict(), "choose": rule, "candidates": 1}))
+        single = NN1(POINT, config.with_options(**{"choose": rule, "candidates": 1}))
         rows = []
         single.learn(3, callback=rows.append)
         assert [r["eval_success_rate"] for r in rows] == [
@@ -84,7 +84,7 @@ def test_one_candidate_is_the_papers_nearest_episode_whatever_the_rule():
 
 def test_reliable_prefers_the_episode_whose_replays_succeeded():
     policy = hand_built(
-        NN1(POINT, NNConfig(choose="reliable", candidates=3)),
+        NN1(POINT, NNConfig().with_options(choose="reliable", candidates=3)),
         [(0.0, 0.1, 3), (0.1, 0.2, 3), (0.2, 0.3, 3), (5.0, 0.4, 3)],
     )
     start = np.zeros((1, 4))
@@ -101,20 +101,20 @@ def test_reliable_prefers_the_episode_whose_replays_succeeded():
 
 def test_least_effort_prefers_the_smallest_mean_action_norm_among_the_candidates():
     policy = hand_built(
-        NN1(POINT, NNConfig(choose="least-effort", candidates=2)),
+        NN1(POINT, NNConfig().with_options(choose="least-effort", candidates=2)),
         [(0.0, 0.9, 3), (0.1, 0.2, 4), (0.2, 0.0, 3)],
     )
     assert policy.retrieve(np.zeros((2, 4))).tolist() == [1, 1]
     plans = policy.begin(np.zeros((1, 4)))
     assert np.allclose(plans[0, :4], 0.2) and np.allclose(plans[0, 4:], 0.0)
-    wider = NN1(POINT, NNConfig(choose="least-effort", candidates=10))
+    wider = NN1(POINT, NNConfig().with_options(choose="least-effort", candidates=10))
     hand_built(wider, [(0.0, 0.9, 3), (0.1, 0.2, 4), (0.2, 0.0, 3)])
     assert wider.retrieve(np.zeros((1, 4))).tolist() == [2]
 
 
 def test_prune_unreliable_drops_the_episodes_that_keep_failing_once_judged():
     policy = hand_built(
-        NN1(POINT, NNConfig(prune_unreliable=0.5)),
+        NN1(POINT, NNConfig().with_options(prune_unreliable=0.5)),
         [(0.0, 0.1, 3), (1.0, 0.2, 3), (2.0, 0.3, 3)],
     )
     judged = PRUNE_AFTER_REPLAYS
@@ -129,7 +129,9 @@ def test_prune_unreliable_drops_the_episodes_that_keep_failing_once_judged():
 
 
 def test_pruning_in_training_leaves_no_judged_episode_below_the_bar():
-    config = NNConfig(train_episodes=40, eval_episodes=10, seed=3, prune_unreliable=0.9)
+    config = NNConfig().with_options(
+        train_episodes=40, eval_episodes=10, seed=3, prune_unreliable=0.9
+    )
     policy = NN1(POINT, config)
     policy.learn(4)
     b = policy.buffer
@@ -139,7 +141,7 @@ def test_pruning_in_training_leaves_no_judged_episode_below_the_bar():
 
 
 def test_the_counts_are_saved_and_a_loaded_policy_goes_on_as_the_live_one(tmp_path):
-    config = NNConfig(train_episodes=20, eval_episodes=10, seed=5, choose="reliable")
+    config = NNConfig().with_options(train_episodes=20, eval_episodes=10, seed=5, choose="reliable")
     whole = NN1(POINT, config)
     whole.learn(4)
     half = NN1(POINT, config)
@@ -206,16 +208,16 @@ def test_damaged_counts_are_refused_and_older_files_load_untried(tmp_path):
 )
 def test_options_of_the_other_variant_are_refused(policy, settings, message):
     with pytest.raises(NNPolicyError, match=message):
-        policy(POINT, NNConfig(**settings))
+        policy(POINT, NNConfig().with_options(**settings))
 
 
 def test_bad_values_are_refused_by_the_config():
     with pytest.raises(NNPolicyError, match="choose"):
-        NNConfig(choose="best")
+        NNConfig().with_options(choose="best")
     with pytest.raises(NNPolicyError, match="prune_unreliable"):
-        NNConfig(prune_unreliable=1.5)
+        NNConfig().with_options(prune_unreliable=1.5)
     with pytest.raises(NNPolicyError, match="candidates"):
-        NNConfig(candidates=0)
+        NNConfig().with_options(candidates=0)
 
 
 def episode(x, action, length=3):
@@ -227,7 +229,9 @@ def episode(x, action, length=3):
 
 
 def test_a_nearby_success_with_less_effort_replaces_the_stored_one():
-    policy = hand_built(NN1(POINT, NNConfig(replace_within=0.5)), [(0.0, 0.8, 3), (2.0, 0.1, 3)])
+    policy = hand_built(
+        NN1(POINT, NNConfig().with_options(replace_within=0.5)), [(0.0, 0.8, 3), (2.0, 0.1, 3)]
+    )
     # near episode 0 and lighter: replaces it; near episode 1 but heavier: both stay
     policy.store([episode(0.3, 0.4), episode(2.2, 0.9)])
     assert policy.buffer.observations[::3, 0].tolist() == [2.0, 0.3, 2.2]

@@ -33,7 +33,9 @@ def hand_built(policy, episodes):
 # ----- NN-1 that replans when it drifts ------------------------------------------------------
 def test_the_defaults_are_the_papers():
     c = NNConfig()
-    assert (c.replan_drift, c.neighbours, c.weighting, c.history_decay) == (
+    assert c.nn1 is None and c.nn2 is None and c.keys is None
+    flat = c.flat()
+    assert (flat["replan_drift"], flat["neighbours"], flat["weighting"], flat["history_decay"]) == (
         None,
         1,
         "inverse-distance",
@@ -47,7 +49,7 @@ def test_replanning_with_an_unreachable_threshold_is_nn1_replay():
     # Reacher's episodes all last the horizon, so a followed episode never ends early
     config = NNConfig(train_episodes=20, eval_episodes=10, seed=0)
     paper = NN1(REACHER, config)
-    hybrid = NN1(REACHER, NNConfig(**{**config.to_dict(), "replan_drift": 1e300}))
+    hybrid = NN1(REACHER, config.with_options(**{"replan_drift": 1e300}))
     assert not hybrid.open_loop
     assert metric_rows(hybrid, 2) == metric_rows(paper, 2)
     for name, array in paper.buffer.state().items():
@@ -57,7 +59,9 @@ def test_replanning_with_an_unreachable_threshold_is_nn1_replay():
 
 
 def test_replanning_at_threshold_zero_takes_the_nearest_stored_state_every_step():
-    hybrid = NN1(POINT, NNConfig(replan_drift=0.0, train_episodes=40, eval_episodes=0, seed=2))
+    hybrid = NN1(
+        POINT, NNConfig().with_options(replan_drift=0.0, train_episodes=40, eval_episodes=0, seed=2)
+    )
     hybrid.learn(2)
     assert hybrid.buffer.episodes > 1
     # NN-2 with a history of one observation retrieves the nearest stored state every step
@@ -71,7 +75,7 @@ def test_replanning_at_threshold_zero_takes_the_nearest_stored_state_every_step(
 
 
 def test_replanning_follows_an_episode_then_continues_the_nearest_one():
-    policy = NN1(POINT, NNConfig(replan_drift=0.5))
+    policy = NN1(POINT, NNConfig().with_options(replan_drift=0.5))
     a_obs = [[0, 0, 0, 0], [1, 0, 0, 0], [2, 0, 0, 0]]
     b_obs = [[0, 5, 0, 0], [0, 6, 0, 0], [0, 7, 0, 0], [0, 8, 0, 0]]
     hand_built(policy, [(a_obs, [[0.1, 0]] * 3), (b_obs, [[0.2, 0], [0.3, 0], [0.4, 0], [0.5, 0]])])
@@ -94,7 +98,7 @@ def test_drift_is_measured_in_the_key_space():
     inside = np.array([True, True, False])
     assert drifted(observations, stored, inside, 0.5).tolist() == [False, True, True]
     assert drifted(stored, stored, np.ones(3, bool), 0.0).tolist() == [False] * 3
-    policy = NN1(REACHER, NNConfig(replan_drift=1.0, key_scale="std"))
+    policy = NN1(REACHER, NNConfig().with_options(replan_drift=1.0, key_scale="std"))
     assert policy.key_weights is not None  # measured over whole episodes, as NN-2's
     np.testing.assert_array_equal(
         policy.weighted_observations(np.ones((1, policy.observation_size)))[0], policy.key_weights
@@ -102,7 +106,10 @@ def test_drift_is_measured_in_the_key_space():
 
 
 def test_predict_replans_as_evaluation_does():
-    policy = NN1(POINT, NNConfig(replan_drift=0.05, train_episodes=40, eval_episodes=0, seed=1))
+    policy = NN1(
+        POINT,
+        NNConfig().with_options(replan_drift=0.05, train_episodes=40, eval_episodes=0, seed=1),
+    )
     policy.learn(1)
     episode = evaluation_episodes(policy, 1)[0]
     state, actions = None, []
@@ -115,7 +122,7 @@ def test_predict_replans_as_evaluation_does():
 @pytest.mark.filterwarnings("error::RuntimeWarning")  # the recall check once overflowed here
 @pytest.mark.parametrize("index", ["exact", "ivf", "hnsw"])
 def test_a_saved_replanning_policy_continues_as_an_uninterrupted_one(tmp_path, index):
-    config = NNConfig(
+    config = NNConfig().with_options(
         replan_drift=0.05, train_episodes=20, eval_episodes=5, buffer_size=15, index=index, seed=3
     )
     whole = NN1(POINT, config)
@@ -136,12 +143,12 @@ def test_a_saved_replanning_policy_continues_as_an_uninterrupted_one(tmp_path, i
 
 
 def test_a_step_index_that_the_config_does_not_ask_for_is_refused(tmp_path):
-    NN1(POINT, NNConfig(replan_drift=0.1, train_episodes=20, eval_episodes=0)).learn(1).save(
-        tmp_path / "p"
-    )
+    NN1(POINT, NNConfig().with_options(replan_drift=0.1, train_episodes=20, eval_episodes=0)).learn(
+        1
+    ).save(tmp_path / "p")
     meta_path = tmp_path / "p" / "policy.json"
     meta = json.loads(meta_path.read_text())
-    meta["config"]["replan_drift"] = None
+    meta["config"]["nn1"] = None
     meta_path.write_text(json.dumps(meta))
     with pytest.raises(NNPolicyError, match="step_index_state but the config has no replan"):
         NNPolicy.load(tmp_path / "p")
@@ -178,7 +185,10 @@ def test_nn2_with_k_neighbours_combines_the_nearest_histories(index):
         (5, "uniform"),
     ):
         policy = hand_built(
-            NN2(POINT, NNConfig(history=1, neighbours=k, weighting=weighting, index=index)),
+            NN2(
+                POINT,
+                NNConfig().with_options(history=1, neighbours=k, weighting=weighting, index=index),
+            ),
             [(observations, actions)],
         )
         query = np.array([[0.25, 0, 0, 0]])
@@ -193,27 +203,27 @@ def test_nn2_with_k_neighbours_combines_the_nearest_histories(index):
 
 def test_nn2_with_one_neighbour_is_the_paper_and_more_learn_deterministically(tmp_path):
     config = NNConfig(train_episodes=30, eval_episodes=20, seed=5)
-    assert metric_rows(NN2(POINT, NNConfig(**{**config.to_dict(), "neighbours": 1})), 2) == (
+    assert metric_rows(NN2(POINT, config.with_options(**{"neighbours": 1})), 2) == (
         metric_rows(NN2(POINT, config), 2)
     )
-    k3 = NNConfig(**{**config.to_dict(), "neighbours": 3})
+    k3 = config.with_options(**{"neighbours": 3})
     first, again = NN2(POINT, k3), NN2(POINT, k3)
     assert metric_rows(first, 2) == metric_rows(again, 2)
     first.save(tmp_path / "k3")
     loaded = NNPolicy.load(tmp_path / "k3")
-    assert loaded.config.neighbours == 3
+    assert loaded.config.nn2 is not None and loaded.config.nn2.neighbours == 3
     assert loaded.evaluate(10) == first.evaluate(10)
 
 
 # ----- a history distance that decays with age ------------------------------------------------
 def test_history_decay_one_is_the_plain_key_and_below_one_weighs_the_past_less():
     keys = np.random.default_rng(0).standard_normal((5, 8))
-    plain = NN2(POINT, NNConfig(history=2, history_decay=1.0))
+    plain = NN2(POINT, NNConfig().with_options(history=2, history_decay=1.0))
     assert plain.weighted(keys) is keys
-    decayed = NN2(POINT, NNConfig(history=2, history_decay=0.25))
+    decayed = NN2(POINT, NNConfig().with_options(history=2, history_decay=0.25))
     np.testing.assert_allclose(decayed.key_multipliers(), [0.5] * 4 + [1.0] * 4)
     # composes with key_scale: each number times its dimension's weight and its age's factor
-    scaled = NN2(REACHER, NNConfig(history=3, history_decay=0.5, key_scale="std"))
+    scaled = NN2(REACHER, NNConfig().with_options(history=3, history_decay=0.5, key_scale="std"))
     ages = np.repeat([2, 1, 0], scaled.observation_size)
     np.testing.assert_allclose(
         scaled.key_multipliers(), np.tile(scaled.key_weights, 3) * np.sqrt(0.5) ** ages
@@ -226,7 +236,7 @@ def test_history_decay_changes_which_history_is_nearest():
     # weighs 0.01
     chosen = []
     for decay in (1.0, 0.01):
-        policy = NN2(POINT, NNConfig(history=2, history_decay=decay))
+        policy = NN2(POINT, NNConfig().with_options(history=2, history_decay=decay))
         hand_built(
             policy,
             [
@@ -243,11 +253,11 @@ def test_history_decay_changes_which_history_is_nearest():
 
 
 def test_a_saved_decayed_policy_acts_as_the_live_one(tmp_path):
-    config = NNConfig(history_decay=0.5, train_episodes=30, eval_episodes=0, seed=1)
+    config = NNConfig().with_options(history_decay=0.5, train_episodes=30, eval_episodes=0, seed=1)
     policy = NN2(POINT, config).learn(2)
     policy.save(tmp_path / "p")
     loaded = NNPolicy.load(tmp_path / "p")
-    assert loaded.config.history_decay == 0.5
+    assert loaded.config.nn2 is not None and loaded.config.nn2.history_decay == 0.5
     assert loaded.evaluate(10) == policy.evaluate(10)
 
 
@@ -265,7 +275,7 @@ def test_a_saved_decayed_policy_acts_as_the_live_one(tmp_path):
 )
 def test_bad_values_give_one_line_errors(values, message):
     with pytest.raises(NNPolicyError) as error:
-        NNConfig(**values)
+        NNConfig().with_options(**values)
     assert message in str(error.value) and "\n" not in str(error.value)
 
 
@@ -279,7 +289,7 @@ def test_bad_values_give_one_line_errors(values, message):
 )
 def test_options_of_the_other_policy_are_refused(cls, values, message):
     with pytest.raises(NNPolicyError) as error:
-        cls(POINT, NNConfig(**values))
+        cls(POINT, NNConfig().with_options(**values))
     assert message in str(error.value) and "\n" not in str(error.value)
 
 

@@ -39,7 +39,9 @@ def test_an_iteration_of_train_steps_explores_within_that_much_experience():
     from nnpolicy.rollout.episodes import TRAIN
 
     # random InvertedPendulum episodes fall over within a few dozen steps of their 1,000
-    config = NNConfig(threshold=1e9, train_steps=2500, batch_episodes=5, eval_episodes=2, seed=2)
+    config = NNConfig().with_options(
+        threshold=1e9, train_steps=2500, batch_episodes=5, eval_episodes=2, seed=2
+    )
     rows = []
     policy = NN1("InvertedPendulum-v5", config).learn(2, callback=rows.append)
     random = NN1("InvertedPendulum-v5", config)
@@ -54,9 +56,13 @@ def test_an_iteration_of_train_steps_explores_within_that_much_experience():
         assert row["env_steps"] - before == used
     assert policy.env_steps == rows[-1]["env_steps"]
     # 50-step episodes, at most two a batch: 120 steps hold two of them
-    with_steps = NN1(REACHER, NNConfig(train_steps=120, batch_episodes=2, eval_episodes=1))
+    with_steps = NN1(
+        REACHER, NNConfig().with_options(train_steps=120, batch_episodes=2, eval_episodes=1)
+    )
     assert with_steps.learn(1).env_steps == 100
-    repeated = NN1(REACHER, NNConfig(train_steps=200, action_repeat=4, eval_episodes=1))
+    repeated = NN1(
+        REACHER, NNConfig().with_options(train_steps=200, action_repeat=4, eval_episodes=1)
+    )
     assert repeated.learn(1).env_steps == 156  # 13 decisions of 4 steps an episode: 3 fit
 
 
@@ -66,4 +72,4 @@ def test_train_steps_below_one_episode_are_refused():
     from nnpolicy.errors import NNPolicyError
 
     with pytest.raises(NNPolicyError, match="train_steps 40 is less than one episode"):
-        NN1(REACHER, NNConfig(train_steps=40)).learn(1)
+        NN1(REACHER, NNConfig().with_options(train_steps=40)).learn(1)

@@ -203,7 +203,8 @@ def test_nn_options_change_the_nn_runs_and_nothing_else(point_probe, tmp_path, c
     probe(POINT, out, threshold=1.0, ppo=False, workers=1, nn_options=options, **TINY)
     assert read_settings(out).nn_options == options
     for kind in ("nn1", "nn2"):
-        config = json.loads((out / f"runs/{kind}/seed0/config.json").read_text())["config"]
+        saved = json.loads((out / f"runs/{kind}/seed0/config.json").read_text())["config"]
+        config = NNConfig.from_dict(saved).flat()
         assert {name: config[name] for name in options} == options
     # random exploration stays uniform random: the default probe's episodes
     for seed in (0, 1):
@@ -230,7 +231,7 @@ def test_dict_observations_and_is_success_on_a_task_of_our_own(tmp_path):
     """Dict observations (the goal kept in the key), reward -1 a step, success from info."""
     env = make_env(GOAL_TASK)
     assert env.observation_space.shape == (8,)  # observation 4, achieved 2, desired 2
-    policy = NN1(GOAL_TASK, NNConfig(success="info"))
+    policy = NN1(GOAL_TASK, NNConfig().with_options(success="info"))
     assert policy.observation_size == 8 and policy.key_size == 8
     out = tmp_path / "goal"
     probe(GOAL_TASK, out, success="info", ppo=False, workers=1, **TINY)
@@ -327,11 +328,11 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
 
 def test_success_info_fills_the_buffer_where_a_return_threshold_would_not():
     with pytest.raises(NNPolicyError, match="threshold_rule"):
-        NNConfig(success="info", threshold_rule="top-k")
+        NNConfig().with_options(success="info", threshold_rule="top-k")
     config = NNConfig(train_episodes=50, eval_episodes=5, seed=1)
     by_return = NN1(GOAL_TASK, config).learn(2)  # returns are negative: tau 1 is never met
     assert by_return.buffer.episodes == 0
-    by_info = NN1(GOAL_TASK, NNConfig(**{**config.to_dict(), "success": "info"})).learn(2)
+    by_info = NN1(GOAL_TASK, config.with_options(**{"success": "info"})).learn(2)
     assert by_info.buffer.episodes > 0
     assert all(r > -30 for r in by_info.buffer.episode_returns())  # reached before the horizon
     assert main(["train", "--env", POINT, "--success", "nope", "--out", "x"]) == 2

@@ -11,7 +11,9 @@ from nnpolicy.rollout.simulators import GymnasiumBatch
 
 
 def outcome(cls, env_id, simulator, **overrides):
-    config = NNConfig(seed=3, train_episodes=20, eval_episodes=0, simulator=simulator, **overrides)
+    config = NNConfig().with_options(
+        seed=3, train_episodes=20, eval_episodes=0, simulator=simulator, **overrides
+    )
     policy = cls(env_id, config).learn(2)
     episodes = policy.run_episodes(12, TRAIN, 5, explore=True)
     return policy.buffer.state(), episodes

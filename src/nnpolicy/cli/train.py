@@ -1,9 +1,12 @@
-"""``nnpolicy train``: its flags are generated from ``NNConfig``'s fields and docstrings."""
+"""``nnpolicy train``: its flags are generated from ``NNConfig``'s options (``config.OPTIONS``).
+
+Each option is a field of the config or of one of its option groups, with its flag name, help
+and rule in the field's metadata; ``--help`` groups the flags as the config groups them.
+"""
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from typing import Any
 
 from nnpolicy.cli.common import Help as _Help
@@ -31,7 +34,7 @@ def cmd_train(args: argparse.Namespace) -> None:
     folder = _folder(args.out, "--out")
     given = {name: getattr(args, name) for name in args.defaults if hasattr(args, name)}
     values = {**args.defaults, **given}
-    config = NNConfig(**{field.name: values[field.name] for field in dataclasses.fields(NNConfig)})
+    config = NNConfig().with_options(**{name: values[name] for name in NNConfig.option_names()})
     spec = RunSpec(
         args.env, values["policy"], config, values["iterations"], _env_kwargs(values["env_kwargs"])
     )
@@ -73,7 +76,7 @@ def cmd_train(args: argparse.Namespace) -> None:
 
 
 def _flag(
-    parser: argparse.ArgumentParser,
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup,
     defaults: dict[str, Any],
     name: str,
     default: Any,
@@ -95,7 +98,7 @@ def _flag(
 
 
 def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    from nnpolicy.policies.config import CONFIG_FIELDS, POLICY_KINDS, NNConfig, field_docs
+    from nnpolicy.policies.config import OPTIONS, PAPER, POLICY_KINDS
 
     train = sub.add_parser(
         "train",
@@ -132,18 +135,22 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         "Iterations in all (with --resume, the new target when it is higher)",
         type=int,
     )
-    docs = field_docs(NNConfig)
     types = {"int": int, "float": float, "str": str}
-    for field in dataclasses.fields(NNConfig):
-        rule = CONFIG_FIELDS[field.name]
+    sections: dict[str, argparse._ArgumentGroup] = {}
+    for option in OPTIONS:  # the paper's protocol, then each option group beyond it
+        if option.section not in sections:
+            title = (
+                option.section if option.section == PAPER else f"beyond the paper: {option.section}"
+            )
+            sections[option.section] = train.add_argument_group(title)
         _flag(
-            train,
+            sections[option.section],
             defaults,
-            field.name.replace("_", "-"),
-            field.default,
-            docs.get(field.name, field.name.replace("_", " ")),
-            type=types[rule.kind],
-            choices=rule.choices,
+            option.flag.replace("_", "-"),
+            option.default,
+            option.help,
+            type=types[option.rule.kind],
+            choices=option.rule.choices,
         )
     _flag(
         train,

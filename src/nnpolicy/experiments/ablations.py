@@ -168,7 +168,7 @@ def study_requests(study: Study) -> list[RunRequest]:
                 f"the study sets no iterations for {ablation.task} {ablation.policy}"
             )
         for seed in range(min(study.seeds, ablation.seeds or study.seeds)):
-            config = NNConfig(
+            config = NNConfig().with_options(
                 train_episodes=study.train_episodes,
                 eval_episodes=study.eval_episodes,
                 seed=seed,

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import dataclasses
 import io
 import json
 import os
@@ -323,10 +322,11 @@ def _conflicts(stored: RunSpec, asked: RunSpec, explicit: Collection[str]) -> li
     for name in ("env_id", "policy", "env_kwargs"):
         if name in explicit and getattr(stored, name) != getattr(asked, name):
             conflicts.append(f"{name} {getattr(stored, name)!r} (asked: {getattr(asked, name)!r})")
-    for field in dataclasses.fields(NNConfig):
-        have, want = getattr(stored.config, field.name), getattr(asked.config, field.name)
-        if field.name in explicit and have != want:
-            conflicts.append(f"{field.name} {have!r} (asked: {want!r})")
+    stored_options, asked_options = stored.config.flat(), asked.config.flat()
+    for name, have in stored_options.items():
+        want = asked_options[name]
+        if name in explicit and have != want:
+            conflicts.append(f"{name} {have!r} (asked: {want!r})")
     return conflicts
 
 

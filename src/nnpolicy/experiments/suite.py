@@ -249,7 +249,7 @@ class RunRequest:
 
 
 def _nn(scale: Scale, seed: int, **overrides: Any) -> NNConfig:
-    return NNConfig(
+    return NNConfig().with_options(
         train_episodes=scale.train_episodes,
         eval_episodes=scale.eval_episodes,
         seed=seed,

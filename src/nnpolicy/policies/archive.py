@@ -15,12 +15,17 @@ empty buffer does (``empty_buffer``).
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.policies.exploring import BatchPlan
 from nnpolicy.rollout.episodes import Episode, episode_draw
+
+if TYPE_CHECKING:
+    from nnpolicy.policies.base import NNPolicy
 
 
 class NoveltyArchive:
@@ -238,3 +243,25 @@ class Returning:
     def act(self, state: Any, observations: np.ndarray, step: int, rows: np.ndarray) -> np.ndarray:
         """The fixed actions at ``step`` (``begin`` fixes them all)."""
         return np.asarray(state)[rows, step]
+
+
+def return_then_explore(
+    policy: NNPolicy, batch: BatchPlan, phase: int, iteration: int
+) -> BatchPlan:
+    """While the buffer is empty, a share of the batch replays an archived prefix first."""
+    archive, settings = policy.archive, policy.config.exploring.archive
+    if batch.runner is not None or archive is None or settings is None or len(archive) == 0:
+        return batch
+    seed = policy.config.seed
+    returning = np.array(
+        [return_draw(seed, phase, iteration, n) < settings.share for n in batch.numbers]
+    )
+    actions = np.stack([plan.random_actions for plan in batch.plans])
+    plans = [replace(plan, noise=np.zeros_like(plan.noise)) for plan in batch.plans]
+    return replace(batch, plans=plans, runner=Returning(archive, actions, returning))
+
+
+def offer_to_archive(policy: NNPolicy, batch: BatchPlan, episodes: list[Episode]) -> None:
+    """Count the episodes an empty buffer explored, and keep the most novel."""
+    if policy.archive is not None and not batch.from_buffer:
+        policy.archive.offer(episodes)

@@ -21,6 +21,7 @@ from nnpolicy.policies import protocol
 from nnpolicy.policies.archive import NoveltyArchive, observation_spread
 from nnpolicy.policies.buffer import Buffer
 from nnpolicy.policies.config import NNConfig
+from nnpolicy.policies.hooks import Hooks, hooks_for
 from nnpolicy.policies.instances import settings_from_instance
 from nnpolicy.policies.key_scale import key_weights
 from nnpolicy.policies.noise import STEPWISE_KINDS, episode_noise
@@ -82,6 +83,9 @@ class NNPolicy(ABC):
         self.action_size = int(self.action_space.shape[0])
         self.horizon = horizon(probe, self.config.action_repeat)
         probe.close()
+        refusal = self.config.refusal(self.kind)
+        if refusal is not None:
+            raise NNPolicyError(refusal)
         if self.config.success == "info":
             check_success_info(
                 self.env_id, self.env_kwargs, max_episode_steps=self.config.max_episode_steps
@@ -90,18 +94,25 @@ class NNPolicy(ABC):
         self.step_index: NeighbourIndex | None = None
         """An index over every stored observation, one row a step (NN-1 with replan_drift)."""
         self.configure()
-        self.index: NeighbourIndex = make_index(self.config.index, self.key_size)
-        self.key_weights = key_weights(self)
+        self.index: NeighbourIndex = make_index(self.config.engine.index, self.key_size)
+        self.key_weights = (
+            None
+            if self.config.keys is None
+            else key_weights(self.make_env(), self.action_space, self.config.seed, self.open_loop)
+        )
         self.archive: NoveltyArchive | None = None  # return-then-explore (archive_size)
-        if self.config.archive_size > 0:
+        settings = self.config.exploring.archive
+        if settings is not None:
             env = self.make_env()
             spread = observation_spread(env, self.config.seed)
             env.close()
             varies = spread > 1e-9 * max(float(spread.max()), 1e-300)
-            width = np.where(varies, spread * self.config.archive_cell, 0.0)
-            self.archive = NoveltyArchive(self.config.archive_size, width)
+            width = np.where(varies, spread * settings.cell, 0.0)
+            self.archive = NoveltyArchive(settings.size, width)
+        self.hooks: Hooks = hooks_for(self)
+        """What the collect loop does beyond the paper's plans (``policies.hooks``)."""
         # the bar a training episode's return must reach to enter the buffer: tau, or under
-        # threshold_rule top-k the bar that rises with the buffer (see ``prune``)
+        # threshold_rule top-k the bar that rises with the buffer (``admission.TopK``)
         self.admission_threshold = float(self.config.threshold)
         self.iterations_done = 0
         self.env_steps = 0  # environment steps of the training episodes so far
@@ -157,9 +168,12 @@ class NNPolicy(ABC):
     def _simulator(self, width: int) -> BatchSimulator:
         """A batch of ``width`` episodes to run the protocol on: MuJoCo's own where it applies."""
         if width not in self._simulators:
-            envs = [self.make_env() for _ in range(width)]
-            self._simulators[width] = make_simulator(envs, self.config.simulator)
+            self._simulators[width] = self.simulator_of([self.make_env() for _ in range(width)])
         return self._simulators[width]
+
+    def simulator_of(self, envs: list[gym.Env[np.ndarray, np.ndarray]]) -> BatchSimulator:
+        """A batch over ``envs``, stepped as the config's engine says."""
+        return make_simulator(envs, self.config.engine.simulator)
 
     # ----- the protocol (nnpolicy.policies.protocol), as methods ---------------------------
     run_episodes = protocol.run_episodes
@@ -173,8 +187,8 @@ class NNPolicy(ABC):
     def store(self, episodes: list[Episode]) -> None:
         """Add successful ``episodes`` to the buffer and index, then prune and evict.
 
-        ``prune`` applies ``threshold_rule``; then the oldest episodes leave while the buffer is
-        over ``buffer_size``.
+        The admission rule then acts on the buffer (``threshold_rule`` top-k keeps its best);
+        then the oldest episodes leave while the buffer is over ``buffer_size``.
         """
         if not episodes:
             return
@@ -184,7 +198,7 @@ class NNPolicy(ABC):
         self.index.add(self.index_keys(first_new))
         if self.step_index is not None:
             self.step_index.add(self.step_keys(first_new))
-        self.prune()
+        self.hooks.admit.after_store(self)
         limit = self.config.buffer_size
         if limit is not None and self.buffer_units() > limit:
             # Each episode holds as many index rows as it counts towards the cap.
@@ -196,30 +210,6 @@ class NNPolicy(ABC):
             self.index.remove_first(int(per_episode[:drop].sum()))
             if self.step_index is not None:
                 self.step_index.remove_first(dropped_steps)
-
-    def prune(self) -> None:
-        """Keep the buffer to ``threshold_rule``, and raise the bar with it.
-
-        fixed: nothing changes. top-k (k = ``threshold_k``): the k stored episodes of highest
-        return stay, in their order, and the others leave (of equal returns, the newest stay);
-        the index is then rebuilt from the buffer. Once k episodes are stored, the bar becomes
-        max(bar, return of the k-th best), so it never falls and is never below tau.
-        """
-        c = self.config
-        if c.threshold_rule != "top-k" or self.buffer.episodes == 0:
-            return
-        returns = self.buffer.episode_returns()
-        count = len(returns)
-        # highest return first; of equal returns, the newest (highest number) first
-        ranked = np.lexsort((-np.arange(count), -returns))
-        if count > c.threshold_k:
-            kept = np.zeros(count, dtype=bool)
-            kept[ranked[: c.threshold_k]] = True
-            self.buffer.keep_episodes(kept)
-            self.rebuild_index()
-        if count >= c.threshold_k:
-            kth = float(returns[ranked[c.threshold_k - 1]])
-            self.admission_threshold = max(self.admission_threshold, kth)
 
     def _units_per_episode(self) -> np.ndarray:
         return np.ones(self.buffer.episodes, dtype=np.int64)
@@ -348,13 +338,14 @@ class NNPolicy(ABC):
             actions[at] = self.act(retrieval, batch[at], int(step), at)
         if not deterministic:
             c = self.config
-            if c.noise not in STEPWISE_KINDS:
+            kind = c.exploring.noise
+            if kind not in STEPWISE_KINDS:
                 raise NNPolicyError(
-                    f"predict(deterministic=False) draws noise a step at a time, and {c.noise} "
+                    f"predict(deterministic=False) draws noise a step at a time, and {kind} "
                     "noise is drawn for a whole episode; use ou, gaussian or none here"
                 )
             noise = episode_noise(
-                c.noise,
+                kind,
                 self._predict_rng,
                 1,
                 noise.size,

@@ -1,295 +1,456 @@
-"""The settings of an NN policy and its training protocol, in one dataclass."""
+"""The settings of an NN-1 or NN-2 run: the paper's protocol, and the option groups beyond it.
+
+``NNConfig()`` is the paper's method. Its plain fields are the paper's protocol (tau, episode
+counts, the OU noise, the state history, the seed); each option group beyond the paper
+(``nnpolicy.policies.options``) is absent by default, and absent means the paper's behaviour.
+Every check on a config, across fields and groups, is made here, once, when it is built.
+
+The flat names (``NNConfig.flat``, ``NNConfig.with_options``) are each field's command-line
+name, the vocabulary of ``nnpolicy train`` flags and of JSON option lists; they are also the
+form the run folders under ``docs/results/`` were saved in, which ``from_dict`` still reads.
+"""
 
 from __future__ import annotations
 
-import ast
 import dataclasses
-import inspect
-import textwrap
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.index import INDEX_KINDS
-from nnpolicy.policies.key_scale import KEY_SCALES
-from nnpolicy.rollout.make import SIMULATORS
-from nnpolicy.validation import BIG, COUNT, Field, field_problems
+from nnpolicy.policies.options import (
+    SWITCH_RULES,
+    Admission,
+    Engine,
+    Exploration,
+    KeyScale,
+    NN1Retrieval,
+    NN2Retrieval,
+    flag_of,
+    group,
+    option,
+)
+from nnpolicy.validation import BIG, COUNT, Field
 
-NOISE_KINDS = ("ou", "gaussian", "none", "coloured")
 POLICY_KINDS = ("nn1", "nn2")
-THRESHOLD_RULES = ("fixed", "top-k")
-SUCCESS_SIGNALS = ("return", "info")
-EMPTY_BUFFER_KINDS = ("uniform", "noise")
-WEIGHTINGS = ("inverse-distance", "uniform")
-CHOICE_RULES = ("nearest", "reliable", "least-effort")
-PRUNE_AFTER_REPLAYS = 4
-"""prune_unreliable judges a stored episode once it was replayed this many times."""
 
 
 @dataclass(frozen=True)
 class NNConfig:
     """Everything that decides what an NN-1 or NN-2 run does, apart from the environment."""
 
-    threshold: float = 1.0
-    """tau: an episode enters the buffer when its return is >= tau (with threshold_rule top-k,
-    the floor of a bar that rises); success in the metrics is always return >= tau (with
-    success return)."""
-    success: str = "return"
-    """What makes an episode successful, for the buffer and for the metrics: return (its return
-    is >= tau, the paper) or info (the environment's info["is_success"] held on any step; tau is
-    then unused, and an environment that gives no is_success is refused)."""
-    threshold_rule: str = "fixed"
-    """fixed: the bar for entering the buffer is tau throughout (the paper). top-k: after each
-    batch the buffer keeps its threshold_k highest-return episodes (equal returns: the newest
-    stay), the others leave it, and the bar becomes the higher of itself and the return of the
-    k-th best stored episode once k are stored; an episode enters when its return is >= the bar
-    at the start of its batch."""
-    threshold_k: int = 10
-    """top-k: how many episodes the buffer keeps (its best)."""
-    train_episodes: int = 100
-    """Training episodes (noise on, buffer updated) in one iteration."""
-    train_steps: int | None = None
-    """Unset (None): an iteration explores ``train_episodes`` episodes (the paper). A number
-    makes it a budget of experience instead (``train_episodes`` is then unused): an iteration
-    explores batches of up to ``batch_episodes`` episodes, each batch only as many as would fit
-    in the steps left were each to run its full horizon, until not one would. It uses at most
-    this many environment steps, and more than this many minus one horizon, so tasks whose
-    episodes end early get as much experience as any other. It must be at least one horizon."""
-    eval_episodes: int = 100
-    """Evaluation episodes (noise off, buffer frozen) after each iteration's training."""
-    noise: str = "ou"
-    """Exploration noise while collecting: ou (Ornstein-Uhlenbeck), gaussian, none, or coloured
-    (Gaussian with a 1/f^noise_beta power spectrum over the episode)."""
-    noise_sigma: float = 0.2
-    """Scale of the exploration noise, on the normalised action (gaussian and coloured: each
-    step's standard deviation)."""
-    noise_beta: float = 1.0
-    """coloured: exponent beta of the 1/f^beta spectrum (1 pink, 0 white, 2 brown)."""
-    ou_theta: float = 0.15
-    """Mean reversion rate of the OU process (DDPG's common setting)."""
-    ou_dt: float = 0.01
-    """Time step of the OU process, x[t] = (1 - theta dt) x[t-1] + sigma sqrt(dt) e[t]. 0.01,
-    DDPG's common setting: over a few hundred steps close to a random walk (std sigma sqrt(0.01
-    t) after t steps, sigma/sqrt(2 theta) in the long run). 1, the per-step form x[t] = (1 -
-    theta) x[t-1] + sigma e[t]: std sigma/sqrt(theta (2 - theta)) within about 1/theta steps."""
-    explore_repeat_min: int = 1
-    """Shortest hold of an exploration action (see explore_repeat_max)."""
-    explore_repeat_max: int = 1
-    """While exploring, hold each random action (empty buffer) and each noise value for a
-    number of steps drawn uniformly from explore_repeat_min to this, inclusive, afresh for every
-    hold; 1 holds nothing. Evaluation is unaffected."""
-    empty_buffer: str = "uniform"
-    """What training episodes do while the buffer is empty: uniform (uniform random actions,
-    the paper) or noise (the centre of the action space plus the noise process of noise, at
-    empty_buffer_sigma, held as explore_repeat holds it, clipped to the action space).
-    Evaluation with an empty buffer still takes uniform random actions."""
-    empty_buffer_sigma: float | None = None
-    """empty_buffer noise: the noise's sigma while the buffer is empty; unset (None) uses
-    noise_sigma. Once an episode is stored, exploration is the retrieved action plus noise at
-    noise_sigma, as always."""
-    empty_buffer_share: float = 1.0
-    """empty_buffer noise: the chance that an exploring episode takes the noise alone while the
-    buffer is empty (a draw from a sixth generator of the episode's own); the others take
-    uniform random actions, as the paper's. 1: every one."""
-    empty_buffer_ou_dt: float | None = None
-    """empty_buffer noise with noise ou: the OU process's time step while the buffer is empty;
-    unset (None) uses ou_dt. With empty_buffer_sigma it sets the exploration that finds the first
-    success apart from the noise around retrieved actions once something is stored."""
-    archive_size: int = 0
-    """Return-then-explore while the buffer is empty: keep the archive_size exploring episodes
-    that reached the most novel states (1 / sqrt(count) of the rarest coarse cell of the
-    normalised observation space they visited), and start a share of the exploring episodes by
-    replaying, open loop, the nearest archived episode's actions up to its rarest cell; 0: off
-    (the paper). Evaluation is unaffected."""
-    archive_share: float = 0.5
-    """archive_size above 0: the chance that an exploring episode returns first, once the
-    archive holds an episode."""
-    archive_cell: float = 0.5
-    """archive_size above 0: the width of a cell in each observation dimension, in that
-    dimension's standard deviation over random episodes (measured from the seed)."""
-    history: int = 4
-    """NN-2: observations in a state history (the current one and the ones before it)."""
-    buffer_size: int | None = None
-    """Largest buffer (NN-1: episodes; NN-2: tuples); the oldest episodes leave first."""
-    batch_episodes: int = 10
-    """Episodes advanced together; the buffer takes in a batch's successes when it ends."""
-    seed: int = 0
-    """Root seed: fixes every episode's start, noise and random action."""
-    index: str = "auto"
-    """Nearest-neighbour search: auto (exact below 10,000 keys, an inverted file above), exact,
-    ivf (the inverted file from the first key on), hnsw (a graph from the first key on: closer to
-    exact and faster than ivf at a million keys) or bruteforce (the numpy reference)."""
-    key_scale: str = "none"
-    """Weights of the retrieval distance: none (plain Euclidean, as the paper) or std (each
-    observation dimension divided by its spread on the task, measured from the seed)."""
-    replan_drift: float | None = None
-    """NN-1: unset (None) replays the retrieved episode open loop (the paper). A number makes
-    NN-1 closed loop: it follows the retrieved episode time-aligned while the current
-    observation stays within this Euclidean distance (in the key space, so divided by the
-    key_scale spreads) of the stored observation at the step it follows; past it, or past the
-    end of that episode, it re-retrieves the nearest stored observation of any episode at any
-    step and continues that episode from there. 0 re-retrieves at every step."""
-    choose: str = "nearest"
-    """NN-1: which of its candidates nearest stored episodes (by initial observation) is
-    replayed: nearest (the paper); reliable, the highest replay score (successes + 1) /
-    (replays + 1) over the times exploring episodes replayed it, so an untried episode scores
-    1 as a perfect one does (optimism) and each failure lowers it; least-effort, the smallest
-    mean action norm. Ties go to the nearer. Not with replan_drift."""
-    candidates: int = 5
-    """NN-1 with choose reliable or least-effort: how many nearest stored episodes compete
-    (all of them while fewer are stored)."""
-    prune_unreliable: float = 0.0
-    """NN-1: after each exploring batch, a stored episode replayed at least 4 times whose
-    share of successful replays is below this leaves the buffer (0: none leaves; the paper)."""
-    replace_within: float | None = None
-    """NN-1: unset (None) keeps every stored success (the paper). A number: a newly stored
-    episode whose initial observation lies within this Euclidean distance (in the key space)
-    of a stored episode's, and whose mean action norm is smaller, replaces that episode."""
-    neighbours: int = 1
-    """NN-2: how many nearest state histories decide each action (1: the paper)."""
-    weighting: str = "inverse-distance"
-    """NN-2 with neighbours above 1: how their actions combine: inverse-distance (weights 1 /
-    distance, normalised; neighbours at distance 0, if any, share all the weight) or uniform
-    (the plain mean)."""
-    history_decay: float = 1.0
-    """NN-2: the weight in the squared history distance of an observation of age a (0: the
-    current one) is history_decay^a, on top of key_scale; 1 weighs every observation alike
-    (the paper)."""
-    action_repeat: int = 1
-    """Issue each action this many times (the paper's Cart Pole used 4)."""
-    max_episode_steps: int | None = None
-    """Horizon in environment steps; unset (None) keeps the environment's registered one."""
-    simulator: str = "auto"
-    """auto: MuJoCo's own batch for the MuJoCo tasks (the same episodes, faster); gymnasium:
-    step every task through Gymnasium."""
+    threshold: float = option(
+        1.0,
+        "tau: an episode enters the buffer when its return is >= tau (with threshold_rule top-k, "
+        "the floor of a bar that rises); success in the metrics is always return >= tau (with "
+        "success return).",
+        Field("float"),
+    )
+    train_episodes: int = option(
+        100, "Training episodes (noise on, buffer updated) in one iteration.", COUNT
+    )
+    eval_episodes: int = option(
+        100,
+        "Evaluation episodes (noise off, buffer frozen) after each iteration's training.",
+        COUNT,
+    )
+    noise_sigma: float = option(
+        0.2,
+        "Scale of the exploration noise, on the normalised action (gaussian and coloured noise: "
+        "each step's standard deviation).",
+        Field("float", minimum=0.0, maximum=1e3),
+    )
+    ou_theta: float = option(
+        0.15,
+        "Mean reversion rate of the OU process (DDPG's common setting).",
+        Field("float", minimum=0.0, maximum=1e3),
+    )
+    ou_dt: float = option(
+        0.01,
+        "Time step of the OU process, x[t] = (1 - theta dt) x[t-1] + sigma sqrt(dt) e[t]. 0.01, "
+        "DDPG's common setting: over a few hundred steps close to a random walk. 1, the per-step "
+        "form x[t] = (1 - theta) x[t-1] + sigma e[t].",
+        Field("float", above=0.0, maximum=1e3),
+    )
+    history: int = option(
+        4,
+        "NN-2: observations in a state history (the current one and the ones before it).",
+        Field("int", minimum=1, maximum=10_000),
+    )
+    buffer_size: int | None = option(
+        None,
+        "Largest buffer (NN-1: episodes; NN-2: tuples); the oldest episodes leave first.",
+        Field("int", minimum=1, maximum=BIG, optional=True),
+    )
+    batch_episodes: int = option(
+        10,
+        "Episodes advanced together; the buffer takes in a batch's successes when it ends.",
+        Field("int", minimum=1, maximum=100_000),
+    )
+    seed: int = option(
+        0,
+        "Root seed: fixes every episode's start, noise and random action.",
+        Field("int", minimum=0, below=2**63),
+    )
+    action_repeat: int = option(
+        1,
+        "Issue each action this many times (the paper's Cart Pole used 4).",
+        Field("int", minimum=1, maximum=10_000),
+    )
+    max_episode_steps: int | None = option(
+        None,
+        "Horizon in environment steps; unset keeps the environment's registered one.",
+        Field("int", minimum=1, maximum=BIG, optional=True),
+    )
+    exploration: Exploration | None = group(Exploration, "exploration")
+    """Other noise, held actions, exploration while the buffer is empty (absent: the paper)."""
+    admission: Admission | None = group(Admission, "admission")
+    """Success from info, a threshold that climbs, a budget of steps (absent: the paper)."""
+    nn1: NN1Retrieval | None = group(NN1Retrieval, "NN-1 retrieval")
+    """NN-1's choice among candidates, pruning, replanning, replacement (absent: the paper)."""
+    nn2: NN2Retrieval | None = group(NN2Retrieval, "NN-2 retrieval")
+    """NN-2's several neighbours and history weights (absent: the paper)."""
+    keys: KeyScale | None = group(KeyScale, "keys", switch=("key_scale", "none", None))
+    """Per-dimension key weights (absent: plain Euclidean distance, the paper)."""
+    engine: Engine = dataclasses.field(
+        default=Engine(), metadata={"group": Engine, "title": "engine", "help": ""}
+    )
+    """The index and the simulator: the same method, at another speed."""
 
     def __post_init__(self) -> None:
-        problems = field_problems(dataclasses.asdict(self), CONFIG_FIELDS)
-        if not problems and self.explore_repeat_min > self.explore_repeat_max:
-            problems.append(
-                f"explore_repeat_min {self.explore_repeat_min} is above explore_repeat_max "
-                f"{self.explore_repeat_max}"
-            )
+        problems = list(_field_problems(self))
         if not problems:
-            problems.extend(self._empty_buffer_problems())
-        if not problems and self.success == "info" and self.threshold_rule != "fixed":
-            problems.append(
-                f"threshold_rule {self.threshold_rule} ranks episodes by return; with success "
-                "info use threshold_rule fixed"
-            )
+            problems = self._cross_problems()
         if problems:
             raise NNPolicyError("NNConfig: " + "; ".join(problems))
 
-    def _empty_buffer_problems(self) -> list[str]:
-        if self.empty_buffer == "uniform":
-            return [
-                f"{name} applies only with empty_buffer noise"
-                for name in self.changed(
-                    "empty_buffer_sigma", "empty_buffer_ou_dt", "empty_buffer_share"
+    def _cross_problems(self) -> list[str]:
+        """What a combination of valid fields makes no sense of, one line each."""
+        problems = []
+        e, a, nn1 = self.exploration, self.admission, self.nn1
+        if e is not None and e.repeat_min > e.repeat_max:
+            problems.append(
+                f"explore_repeat_min {e.repeat_min} is above explore_repeat_max {e.repeat_max}"
+            )
+        if e is not None and e.empty_buffer is not None:
+            empty = e.empty_buffer
+            if empty.ou_dt is not None and e.noise != "ou":
+                problems.append(
+                    f"empty_buffer_ou_dt is the OU process's; with noise {e.noise} leave it unset"
                 )
-            ]
-        if self.empty_buffer_ou_dt is not None and self.noise != "ou":
-            return [
-                f"empty_buffer_ou_dt is the OU process's; with noise {self.noise} leave it unset"
-            ]
-        sigma = self.noise_sigma if self.empty_buffer_sigma is None else self.empty_buffer_sigma
-        if self.noise == "none" or sigma == 0.0:
-            return [
-                "empty_buffer noise explores with the noise process alone, and noise "
-                f"{self.noise} at sigma {sigma:g} is none; choose ou, gaussian or coloured "
-                "and a sigma above 0"
-            ]
-        return []
+            sigma = self.noise_sigma if empty.sigma is None else empty.sigma
+            if e.noise == "none" or sigma == 0.0:
+                problems.append(
+                    "empty_buffer noise explores with the noise process alone, and noise "
+                    f"{e.noise} at sigma {sigma:g} is none; choose ou, gaussian or coloured "
+                    "and a sigma above 0"
+                )
+        if a is not None and a.success == "info" and a.rule != "fixed":
+            problems.append(
+                f"threshold_rule {a.rule} ranks episodes by return; with success info use "
+                "threshold_rule fixed"
+            )
+        if nn1 is not None and nn1.replan_drift is not None:
+            judged = [flag for flag in ("choose", "prune_unreliable") if _changed(nn1, flag)]
+            if judged:
+                problems.append(
+                    f"{', '.join(judged)} judge whole replays, and replan_drift follows several "
+                    "stored episodes in one episode; use one or the other"
+                )
+        return problems
 
-    def changed(self, *names: str) -> list[str]:
-        """Those of the fields ``names`` set away from their defaults (options to refuse)."""
-        defaults = {f.name: f.default for f in dataclasses.fields(self)}
-        return [name for name in names if getattr(self, name) != defaults[name]]
+    def refusal(self, kind: str) -> str | None:
+        """Why the policy ``kind`` (nn1 or nn2) cannot run this config, or None."""
+        if kind == "nn1" and self.nn2 is not None:
+            return (
+                f"{', '.join(_changed_flags(self.nn2))} apply to NN-2 only; NN-1 retrieves one "
+                "whole episode (leave them at their defaults, or use --policy nn2)"
+            )
+        if kind == "nn2" and self.nn1 is not None:
+            if self.nn1.replan_drift is not None:
+                return (
+                    "replan_drift applies to NN-1 only; NN-2 retrieves at every step already "
+                    "(leave it unset, or use --policy nn1)"
+                )
+            return (
+                f"{', '.join(_changed_flags(self.nn1))} apply to NN-1 only, which replays whole "
+                "stored episodes (leave them at their defaults, or use --policy nn1)"
+            )
+        return None
 
+    # ----- the groups, absent or present ----------------------------------------------------
+    @property
+    def exploring(self) -> Exploration:
+        """The exploration group, or its defaults (the paper's) when absent."""
+        return self.exploration or Exploration()
+
+    @property
+    def admitting(self) -> Admission:
+        """The admission group, or its defaults (the paper's) when absent."""
+        return self.admission or Admission()
+
+    @property
+    def success(self) -> str:
+        """What makes an episode successful: return (the paper) or info."""
+        return self.admitting.success
+
+    @property
+    def train_steps(self) -> int | None:
+        """A budget of training steps per iteration (None: ``train_episodes`` episodes)."""
+        return self.admitting.train_steps
+
+    # ----- plain data -----------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
-        """Plain data, for JSON."""
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def unknown_fields(cls, names: Iterable[str]) -> list[str]:
-        """Those of ``names`` that are no field of the config, sorted."""
-        return sorted(set(names) - {f.name for f in dataclasses.fields(cls)})
+        """Plain data, for JSON: the paper's fields, then each group present."""
+        data = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if "group" not in f.metadata:
+                data[f.name] = value
+            elif value is not None:
+                data[f.name] = _group_dict(value)
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> NNConfig:
-        """Rebuild from ``to_dict`` output, refusing unknown fields."""
+        """Rebuild from ``to_dict`` output, or from the flat form (``flat``), refusing unknowns.
+
+        The flat form is what run folders were saved in before the option groups; a dict that
+        names any flat option beyond the paper's fields is read as one.
+        """
         if not isinstance(data, dict):
             raise NNPolicyError(f"a config must be a JSON object, got {type(data).__name__}")
-        unknown = cls.unknown_fields(data)
+        names = {f.name for f in dataclasses.fields(cls)}
+        flat = [
+            name
+            for name, value in data.items()
+            if name not in names or (name in _FLAT_CLASHES and not isinstance(value, dict | None))
+        ]
+        if flat:
+            groups = sorted(
+                set(data) & {f.name for f in dataclasses.fields(cls) if "group" in f.metadata}
+            )
+            if groups and not cls.unknown_fields(flat):
+                raise NNPolicyError(
+                    f"a config holds options by flag name ({', '.join(sorted(flat))}) beside "
+                    f"option groups ({', '.join(groups)}); write it in one form or the other"
+                )
+            return cls().with_options(**data)
+        unknown = sorted(set(data) - names)
         if unknown:
             raise NNPolicyError(f"unknown config fields: {', '.join(unknown)}")
-        return cls(**data)
+        values = {}
+        for f in dataclasses.fields(cls):
+            if f.name not in data:
+                continue
+            value = data[f.name]
+            if "group" in f.metadata and value is not None:
+                value = _group_from_dict(f.metadata["group"], value, f.name)
+            values[f.name] = value
+        return cls(**values)
+
+    # ----- the flat form: each field by its command-line name --------------------------------
+    def flat(self) -> dict[str, Any]:
+        """Every option by its flag name, absent groups at their defaults (the flat form)."""
+        return dict(_flat_items(self))
+
+    def with_options(self, **options: Any) -> NNConfig:
+        """A copy with the options named by their flag names changed (``flat``'s names).
+
+        ``NNConfig().with_options(neighbours=5, key_scale="std")`` builds the groups that the
+        options belong to; an option left at its default leaves its group absent.
+        """
+        unknown = self.unknown_fields(options)
+        if unknown:
+            raise NNPolicyError(f"unknown config fields: {', '.join(unknown)}")
+        values = {**self.flat(), **options}
+        problems = [
+            f"{name} {problem}"
+            for name, rule in SWITCH_RULES.items()
+            if (problem := rule.problem(values[name])) is not None
+        ]
+        if problems:
+            raise NNPolicyError("NNConfig: " + "; ".join(problems))
+        built = _from_flat(type(self), values, problems)
+        if problems:
+            raise NNPolicyError("NNConfig: " + "; ".join(problems))
+        return type(self)(**built)
+
+    def changed(self) -> dict[str, Any]:
+        """The options set away from the paper's defaults, by flag name."""
+        paper = NNConfig().flat()
+        return {name: value for name, value in self.flat().items() if paper[name] != value}
+
+    @classmethod
+    def option_names(cls) -> list[str]:
+        """Every flag name, in the order of the fields and groups."""
+        return list(NNConfig().flat())
+
+    @classmethod
+    def group_flags(cls, name: str) -> list[str]:
+        """The flag names of the option group ``name`` (a field of the config)."""
+        found = {f.name: f for f in dataclasses.fields(cls)}[name]
+        return [flag for flag, _ in _flat_items(None, found.metadata["group"])]
+
+    @classmethod
+    def unknown_fields(cls, names: Iterable[str]) -> list[str]:
+        """Those of ``names`` that are no option (flag name) of the config, sorted."""
+        return sorted(set(names) - set(cls.option_names()))
 
 
-CONFIG_FIELDS: dict[str, Field] = {
-    "threshold": Field("float"),
-    "success": Field("str", choices=SUCCESS_SIGNALS),
-    "threshold_rule": Field("str", choices=THRESHOLD_RULES),
-    "threshold_k": Field("int", minimum=1, maximum=BIG),
-    "train_episodes": COUNT,
-    "train_steps": Field("int", minimum=1, maximum=BIG, optional=True),
-    "eval_episodes": COUNT,
-    "noise": Field("str", choices=NOISE_KINDS),
-    "noise_sigma": Field("float", minimum=0.0, maximum=1e3),
-    "noise_beta": Field("float", minimum=0.0, maximum=4.0),
-    "ou_theta": Field("float", minimum=0.0, maximum=1e3),
-    "ou_dt": Field("float", above=0.0, maximum=1e3),
-    "explore_repeat_min": Field("int", minimum=1, maximum=10_000),
-    "explore_repeat_max": Field("int", minimum=1, maximum=10_000),
-    "empty_buffer": Field("str", choices=EMPTY_BUFFER_KINDS),
-    "empty_buffer_sigma": Field("float", minimum=0.0, maximum=1e3, optional=True),
-    "empty_buffer_ou_dt": Field("float", above=0.0, maximum=1e3, optional=True),
-    "empty_buffer_share": Field("float", minimum=0.0, maximum=1.0),
-    "archive_size": Field("int", minimum=0, maximum=10_000),
-    "archive_share": Field("float", minimum=0.0, maximum=1.0),
-    "archive_cell": Field("float", above=0.0, maximum=1e3),
-    "history": Field("int", minimum=1, maximum=10_000),
-    "buffer_size": Field("int", minimum=1, maximum=BIG, optional=True),
-    "batch_episodes": Field("int", minimum=1, maximum=100_000),
-    "seed": Field("int", minimum=0, below=2**63),
-    "index": Field("str", choices=INDEX_KINDS),
-    "action_repeat": Field("int", minimum=1, maximum=10_000),
-    "max_episode_steps": Field("int", minimum=1, maximum=BIG, optional=True),
-    "simulator": Field("str", choices=SIMULATORS),
-    "key_scale": Field("str", choices=KEY_SCALES),
-    "replan_drift": Field("float", minimum=0.0, optional=True),
-    "choose": Field("str", choices=CHOICE_RULES),
-    "candidates": Field("int", minimum=1, maximum=10_000),
-    "prune_unreliable": Field("float", minimum=0.0, maximum=1.0),
-    "replace_within": Field("float", minimum=0.0, optional=True),
-    "neighbours": Field("int", minimum=1, maximum=10_000),
-    "weighting": Field("str", choices=WEIGHTINGS),
-    "history_decay": Field("float", above=0.0, maximum=1.0),
-}
-"""What each field of ``NNConfig`` must be: checked on every construction, so also on load."""
+PAPER = "the paper's protocol"
+"""The section of the plain fields of ``NNConfig``."""
 
 
-def field_docs(cls: type) -> dict[str, str]:
-    """The docstring written under each field of the dataclass ``cls``, by field name.
+@dataclass(frozen=True)
+class Option:
+    """One option as the command line and the docs present it (a row of ``OPTIONS``)."""
 
-    These attribute docstrings are the one description of each setting: the API pages show
-    them and the command line's ``--help`` is generated from them. Empty when the source of
-    ``cls`` cannot be read (a build without ``.py`` files).
+    flag: str
+    default: Any
+    rule: Field
+    help: str
+    section: str
+    """``PAPER``, or the title of the option group it belongs to."""
+
+
+def _options(cls: type, section: str) -> Iterator[Option]:
+    defaults = dict(_flat_items(None, cls))
+    for f in dataclasses.fields(cls):
+        if "group" not in f.metadata:
+            flag = flag_of(f)
+            yield Option(flag, defaults[flag], f.metadata["rule"], f.metadata["help"], section)
+            continue
+        title, switch = f.metadata["title"], f.metadata.get("switch")
+        if switch is not None and switch[2] is not None:
+            flag = switch[0]
+            yield Option(flag, switch[1], SWITCH_RULES[flag], f.metadata["help"], title)
+        for found in _options(f.metadata["group"], title):
+            if switch is not None and found.flag == switch[0]:
+                found = dataclasses.replace(found, default=switch[1], rule=SWITCH_RULES[found.flag])
+            yield found
+
+
+_FLAT_CLASHES = {"empty_buffer"}
+"""Names that are both a flat option (a string) and a group (an object)."""
+
+
+def _leaves(cls: type) -> Iterator[dataclasses.Field[Any]]:
+    return (f for f in dataclasses.fields(cls) if "group" not in f.metadata)
+
+
+def _changed(instance: Any, flag: str) -> bool:
+    for f in _leaves(type(instance)):
+        if flag_of(f) == flag:
+            return bool(getattr(instance, f.name) != f.default)
+    raise KeyError(flag)
+
+
+def _changed_flags(instance: Any) -> list[str]:
+    """The flags of a group set away from their defaults (all of them if none is)."""
+    flags = [flag_of(f) for f in _leaves(type(instance))]
+    return [flag for flag in flags if _changed(instance, flag)] or flags
+
+
+def _field_problems(instance: Any) -> Iterator[str]:
+    """Each leaf of ``instance`` and of its present groups checked against its rule."""
+    for f in dataclasses.fields(instance):
+        value = getattr(instance, f.name)
+        if "group" in f.metadata:
+            if value is None:
+                continue
+            if not isinstance(value, f.metadata["group"]):
+                yield f"{f.name} must be a {f.metadata['group'].__name__}, got {value!r}"
+            else:
+                yield from _field_problems(value)
+            continue
+        problem = f.metadata["rule"].problem(value)
+        if problem is not None:
+            yield f"{flag_of(f)} {problem}"
+
+
+def _group_dict(value: Any) -> dict[str, Any]:
+    data = {}
+    for f in dataclasses.fields(value):
+        inner = getattr(value, f.name)
+        if "group" not in f.metadata:
+            data[f.name] = inner
+        elif inner is not None:
+            data[f.name] = _group_dict(inner)
+    return data
+
+
+def _group_from_dict(cls: type, data: Any, where: str) -> Any:
+    if not isinstance(data, dict):
+        raise NNPolicyError(f"config field {where} must be an object, got {data!r}")
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise NNPolicyError(f"unknown fields of config field {where}: {', '.join(unknown)}")
+    values = {}
+    for f in dataclasses.fields(cls):
+        if f.name in data:
+            value = data[f.name]
+            if "group" in f.metadata and value is not None:
+                value = _group_from_dict(f.metadata["group"], value, f"{where}.{f.name}")
+            values[f.name] = value
+    return cls(**values)
+
+
+def _flat_items(instance: Any, cls: type | None = None) -> Iterator[tuple[str, Any]]:
+    """(flag, value) of every leaf, an absent group's at its class's defaults."""
+    cls = cls or type(instance)
+    for f in dataclasses.fields(cls):
+        value = None if instance is None else getattr(instance, f.name)
+        if "group" not in f.metadata:
+            yield flag_of(f), value if instance is not None else f.default
+            continue
+        switch = f.metadata.get("switch")
+        if switch is not None and switch[2] is not None:  # a flag of its own turns it on
+            yield switch[0], switch[1] if value is None else switch[2]
+        items = _flat_items(value, f.metadata["group"])
+        if value is None and switch is not None and switch[2] is None:
+            # the switch is a leaf of the group: absent, it holds the off value
+            items = ((k, switch[1] if k == switch[0] else v) for k, v in items)
+        yield from items
+
+
+def _from_flat(cls: type, values: dict[str, Any], problems: list[str]) -> dict[str, Any]:
+    """The constructor arguments of ``cls`` from flat ``values``; groups present as needed.
+
+    A group with a switch is present when its switch is on; flags of it set while it is off
+    are refused (added to ``problems``). Any other group is present when one of its flags is
+    set away from its default, or one of its own groups is present.
     """
-    try:
-        source = textwrap.dedent(inspect.getsource(cls))
-    except (OSError, TypeError):
-        return {}
-    body = ast.parse(source).body[0].body  # type: ignore[attr-defined]
-    docs = {}
-    for node, following in zip(body, body[1:], strict=False):
-        if (
-            isinstance(node, ast.AnnAssign)
-            and isinstance(node.target, ast.Name)
-            and isinstance(following, ast.Expr)
-            and isinstance(following.value, ast.Constant)
-            and isinstance(following.value.value, str)
-        ):
-            docs[node.target.id] = " ".join(inspect.cleandoc(following.value.value).split())
-    return docs
+    built: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        if "group" not in f.metadata:
+            built[f.name] = values[flag_of(f)]
+            continue
+        inner_cls = f.metadata["group"]
+        inner = _from_flat(inner_cls, values, problems)
+        switch = f.metadata.get("switch")
+        if switch is None:
+            present = f.name == "engine" or any(
+                inner.get(g.name) is not None
+                if "group" in g.metadata
+                else inner[g.name] != g.default
+                for g in dataclasses.fields(inner_cls)
+            )
+        else:
+            present = values[switch[0]] != switch[1]
+            if not present:
+                defaults = dict(_flat_items(inner_cls()))
+                problems.extend(
+                    f"{flag} applies only with {switch[0]} "
+                    + (f"above {switch[1]}" if switch[2] is None else str(switch[2]))
+                    for flag, value in _flat_items(inner_cls(**inner))
+                    if flag != switch[0] and value != defaults[flag]
+                )
+        if present:
+            built[f.name] = inner_cls(**inner)
+    return built
+
+
+OPTIONS: tuple[Option, ...] = tuple(_options(NNConfig, PAPER))
+"""Every option of ``NNConfig`` by its flag name: its flat default, rule, help and section."""

@@ -12,30 +12,29 @@ environment and the seed alone, so a loaded or resumed policy measures the same 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
-if TYPE_CHECKING:
-    from nnpolicy.policies.base import NNPolicy
-
-KEY_SCALES = ("none", "std")
 RESETS = 100
 EPISODES = 10
 
 
-def key_weights(policy: NNPolicy) -> np.ndarray | None:
-    """Weights per observation dimension (None: plain Euclidean distance)."""
-    if policy.config.key_scale == "none":
-        return None
-    env = policy.make_env()
-    rng = np.random.default_rng([policy.config.seed, 4])
-    low, high = policy.action_space.low, policy.action_space.high
+def key_weights(
+    env: gym.Env[Any, Any], action_space: gym.spaces.Box, seed: int, open_loop: bool
+) -> np.ndarray:
+    """Weights per observation dimension of ``env``, measured from ``seed``; closes ``env``.
+
+    ``open_loop`` (NN-1): over initial observations; otherwise over whole random episodes.
+    """
+    rng = np.random.default_rng([seed, 4])
+    low, high = action_space.low, action_space.high
     seen = []
-    for _ in range(RESETS if policy.open_loop else EPISODES):
+    for _ in range(RESETS if open_loop else EPISODES):
         observation, _ = env.reset(seed=int(rng.integers(2**31)))
         seen.append(observation)
-        done = policy.open_loop  # NN-1's keys are initial observations only
+        done = open_loop  # NN-1's keys are initial observations only
         while not done:
             observation, _, terminated, truncated, _ = env.step(rng.uniform(low, high))
             seen.append(observation)

@@ -9,8 +9,8 @@ import numpy as np
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.index import make_index
 from nnpolicy.policies.base import NNPolicy
-from nnpolicy.policies.config import PRUNE_AFTER_REPLAYS
 from nnpolicy.policies.neighbours import chosen_candidates, drifted
+from nnpolicy.policies.options import PRUNE_AFTER_REPLAYS, NN1Retrieval
 from nnpolicy.rollout.episodes import Episode
 
 
@@ -36,28 +36,13 @@ class NN1(NNPolicy):
 
     open_loop: bool = True
     kind: ClassVar[str] = "nn1"
-    refused_options: ClassVar[tuple[str, ...]] = ("neighbours", "history_decay")
-    """NN-2's options, refused away from their defaults."""
 
     def configure(self) -> None:
-        """Refuse NN-2's options; with ``replan_drift``, closed loop and an index of all steps."""
-        c = self.config
-        wrong = c.changed(*self.refused_options)
-        if c.replan_drift is not None:
-            wrong_loop = c.changed("choose", "prune_unreliable")
-            if wrong_loop:
-                raise NNPolicyError(
-                    f"{', '.join(wrong_loop)} judge whole replays, and replan_drift follows "
-                    "several stored episodes in one episode; use one or the other"
-                )
-        if wrong:
-            raise NNPolicyError(
-                f"{', '.join(wrong)} apply to NN-2 only; NN-1 retrieves one whole episode "
-                "(leave them at their defaults, or use --policy nn2)"
-            )
-        self.open_loop = c.replan_drift is None
-        if c.replan_drift is not None:
-            self.step_index = make_index(c.index, self.observation_size)
+        """With ``replan_drift``, closed loop and an index of every stored step."""
+        self.options = self.config.nn1 or NN1Retrieval()
+        self.open_loop = self.options.replan_drift is None
+        if not self.open_loop:
+            self.step_index = make_index(self.config.engine.index, self.observation_size)
         self._replayed: np.ndarray | None = None  # the episodes the last ``begin`` retrieved
 
     @property
@@ -75,10 +60,10 @@ class NN1(NNPolicy):
 
     def retrieve(self, first_observations: np.ndarray) -> np.ndarray:
         """The stored episode to replay from each of ``first_observations``: see ``choose``."""
-        rule = self.config.choose
+        rule = self.options.choose
         if rule == "nearest":
             return self.search(first_observations)[1]
-        _, nearest = self.search_k(first_observations, self.config.candidates)
+        _, nearest = self.search_k(first_observations, self.options.candidates)
         b = self.buffer
         if rule == "reliable":
             merit = (b.replay_successes + 1.0) / (b.replays + 1.0)
@@ -93,7 +78,7 @@ class NN1(NNPolicy):
         ``replace_within`` of its own (the index's distance, so in the key space) and the new
         one's mean action norm is smaller; the new ones are then stored as always.
         """
-        radius = self.config.replace_within
+        radius = self.options.replace_within
         if radius is not None and episodes and len(self.index) > 0:
             starts = np.stack([episode.observations[0] for episode in episodes])
             squared, nearest = self.search(starts)
@@ -127,7 +112,7 @@ class NN1(NNPolicy):
             )
         b = self.buffer
         b.record_replays(replayed, succeeded)
-        floor = self.config.prune_unreliable
+        floor = self.options.prune_unreliable
         if floor > 0.0:
             failing = (b.replays >= PRUNE_AFTER_REPLAYS) & (b.replay_successes < floor * b.replays)
             if failing.any():
@@ -177,14 +162,13 @@ class NN1(NNPolicy):
         continues the stored episode of its nearest one from that step. The action is the
         stored action of the step followed, and every row then moves one stored step on.
         """
-        assert self.step_index is not None and self.config.replan_drift is not None
+        drift = self.options.replan_drift
+        assert self.step_index is not None and drift is not None
         cursor, end = state[rows, 0].copy(), state[rows, 1].copy()
         inside = cursor < end
         stored = self.buffer.observations[np.where(inside, cursor, 0)]
         weighted = self.weighted_observations(observations)
-        again = drifted(
-            weighted, self.weighted_observations(stored), inside, self.config.replan_drift
-        )
+        again = drifted(weighted, self.weighted_observations(stored), inside, drift)
         if again.any():
             _, found = self.step_index.search(weighted[again])
             ends = np.cumsum(self.buffer.lengths)

@@ -9,6 +9,7 @@ import numpy as np
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies.base import NNPolicy
 from nnpolicy.policies.neighbours import combined_actions
+from nnpolicy.policies.options import NN2Retrieval
 
 
 def state_histories(observations: np.ndarray, history: int) -> np.ndarray:
@@ -37,26 +38,16 @@ class NN2(NNPolicy):
 
     open_loop: bool = False
     kind: ClassVar[str] = "nn2"
-    refused_options: ClassVar[tuple[str, ...]] = (
-        "replan_drift",
-        "choose",
-        "prune_unreliable",
-        "replace_within",
-    )
-    """NN-1's options, refused away from their defaults."""
 
     def configure(self) -> None:
-        """Refuse NN-1's options: replan_drift, choose, prune_unreliable, replace_within."""
-        wrong = self.config.changed(*self.refused_options)
-        if "replan_drift" in wrong:
+        """Refuse a buffer too small for one episode."""
+        self.options = self.config.nn2 or NN2Retrieval()
+        limit = self.config.buffer_size
+        if limit is not None and limit < self.horizon:
             raise NNPolicyError(
-                "replan_drift applies to NN-1 only; NN-2 retrieves at every step already "
-                "(leave it unset, or use --policy nn1)"
-            )
-        if wrong:
-            raise NNPolicyError(
-                f"{', '.join(wrong)} apply to NN-1 only, which replays whole stored episodes "
-                "(leave them at their defaults, or use --policy nn1)"
+                f"buffer_size {limit:,} holds fewer tuples than one episode of {self.env_id} "
+                f"({self.horizon:,} steps), so a full-length success could never be stored; "
+                f"give buffer_size {self.horizon:,} or more"
             )
 
     def key_multipliers(self) -> np.ndarray | None:
@@ -66,7 +57,7 @@ class NN2(NNPolicy):
         squared distance is weighted by history_decay^a.
         """
         base = super().key_multipliers()
-        decay = self.config.history_decay
+        decay = self.options.history_decay
         if decay == 1.0:
             return base
         history = self.config.history
@@ -112,8 +103,8 @@ class NN2(NNPolicy):
             state[rows, :-1] = state[rows, 1:]
             state[rows, -1] = observations
         queries = state[rows].reshape(len(rows), -1)
-        if self.config.neighbours == 1:
+        if self.options.neighbours == 1:
             _, tuples = self.search(queries)
             return self.buffer.actions[tuples]
-        squared, nearest = self.search_k(queries, self.config.neighbours)
-        return combined_actions(self.buffer.actions[nearest], squared, self.config.weighting)
+        squared, nearest = self.search_k(queries, self.options.neighbours)
+        return combined_actions(self.buffer.actions[nearest], squared, self.options.weighting)

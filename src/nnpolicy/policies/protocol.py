@@ -14,28 +14,17 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
-from functools import partial
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import gymnasium as gym
 import numpy as np
 
 from nnpolicy import threads
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.policies.archive import Returning, return_draw
-from nnpolicy.policies.noise import episode_noise
-from nnpolicy.rollout.episodes import (
-    EVALUATE,
-    EVALUATE_SAVED,
-    TRAIN,
-    Episode,
-    episode_draw,
-    noise_alone,
-    plan_episode,
-    run_batch,
-)
-from nnpolicy.rollout.make import make_simulator
+from nnpolicy.policies.exploring import paper_plans
+from nnpolicy.policies.hooks import Hooks
+from nnpolicy.rollout.episodes import EVALUATE, EVALUATE_SAVED, TRAIN, Episode, run_batch
 from nnpolicy.validation import COUNT, POSITIVE, PROBABILITY, check_value
 
 if TYPE_CHECKING:
@@ -74,31 +63,6 @@ class EvaluationResult:
     steps: int
 
 
-def share_draw(seed: int, phase: int, iteration: int, number: int) -> float:
-    """An episode's draw of whether it explores with the noise alone (below
-    ``empty_buffer_share``), from a sixth generator of its own.
-    """
-    return episode_draw(seed, phase, iteration, number, 5)
-
-
-def noise_fn(
-    policy: NNPolicy, explore: bool, empty: bool = False
-) -> Callable[[np.random.Generator, int, int], np.ndarray]:
-    """The exploration noise of the policy's config while exploring, else none.
-
-    ``empty``: the noise of an exploring episode under ``empty_buffer`` noise while the buffer
-    is empty (at ``empty_buffer_sigma`` and ``empty_buffer_ou_dt`` where they are set).
-    """
-    c = policy.config
-    kind = c.noise if explore else "none"
-    sigma, dt = c.noise_sigma, c.ou_dt
-    if empty and c.empty_buffer_sigma is not None:
-        sigma = c.empty_buffer_sigma
-    if empty and c.empty_buffer_ou_dt is not None:
-        dt = c.empty_buffer_ou_dt
-    return partial(episode_noise, kind, sigma=sigma, theta=c.ou_theta, dt=dt, beta=c.noise_beta)
-
-
 def run_episodes(
     policy: NNPolicy,
     count: int,
@@ -113,99 +77,48 @@ def run_episodes(
 ) -> list[Episode]:
     """Run ``count`` episodes in batches; when exploring, grow the buffer after each batch.
 
-    Exploring episodes run ``batch_episodes`` at a time, the buffer growing in between;
-    evaluation episodes, which leave the buffer alone, up to ``EVALUATION_WIDTH`` at a time
-    (an episode's result does not depend on its batch, and wider batches query the index less
-    often). ``on_episodes`` is told how many episodes each finished batch held.
+    The paper's collect-and-store loop. Exploring episodes run ``batch_episodes`` at a time,
+    the buffer growing in between; evaluation episodes, which leave the buffer alone, up to
+    ``EVALUATION_WIDTH`` at a time (an episode's result does not depend on its batch, and wider
+    batches query the index less often). The policy's hooks (``policies.hooks``) say how an
+    exploring batch explores, what is recorded of it and which of its episodes are admitted.
+    ``on_episodes`` is told how many episodes each finished batch held.
 
     ``until_steps``: a budget of environment steps for these episodes: a batch holds only as
     many episodes as would fit in what is left were each to run its full horizon, and none is
-    started once not one would (or at ``count`` episodes). ``width``: the batch size, instead of
-    the phase's.
+    started once not one would (or at ``count`` episodes). ``width``: the batch size, instead
+    of the phase's.
     """
-    episodes: list[Episode] = []
     if width is None:
         width = policy.config.batch_episodes if explore else max(1, min(count, EVALUATION_WIDTH))
-    used = 0
-    if envs is not None:
-        width = min(width, len(envs))
-    noises = noise_fn(policy, explore)
-    c = policy.config
-    hold = (c.explore_repeat_min, c.explore_repeat_max) if explore else None
-    # empty_buffer noise: while nothing is stored, exploring episodes take the noise alone
-    empty_noise = explore and c.empty_buffer == "noise"
-    empty_noises = noise_fn(policy, explore, empty=True)
-    simulator = (
-        make_simulator(envs, policy.config.simulator)
-        if envs is not None
-        else policy._simulator(width)
-    )
-    longest = policy.horizon * c.action_repeat  # the environment steps of a full episode
-    first = 0
+    width = width if envs is None else min(width, len(envs))
+    simulator = policy._simulator(width) if envs is None else policy.simulator_of(envs)
+    longest = policy.horizon * policy.config.action_repeat  # environment steps of a full episode
+    hooks = policy.hooks if explore else Hooks()
+    episodes: list[Episode] = []
+    used = first = 0
     while first < count:
         size = min(width, count - first)
         if until_steps is not None:
             size = min(size, (until_steps - used) // longest)  # only episodes that surely fit
             if size <= 0:
                 break
-        numbers = range(first, first + size)
-        first += size
-        retriever = policy if len(policy.index) > 0 else None
-        share = c.empty_buffer_share
-        alone = [
-            empty_noise
-            and retriever is None
-            and (share >= 1.0 or share_draw(c.seed, phase, iteration, n) < share)
-            for n in numbers
-        ]
-        plans = [
-            plan_episode(
-                policy.config.seed,
-                phase,
-                iteration,
-                n,
-                steps=policy.horizon,
-                action_space=policy.action_space,
-                noise_fn=empty_noises if noise_only else noises,
-                hold=hold,
-            )
-            for n, noise_only in zip(numbers, alone, strict=True)
-        ]
-        plans = [
-            noise_alone(plan, policy.action_space) if noise_only else plan
-            for plan, noise_only in zip(plans, alone, strict=True)
-        ]
-        archive = policy.archive if explore and retriever is None else None
-        runner: Any = retriever
-        if archive is not None and len(archive) > 0:
-            # return-then-explore: some episodes replay an archived prefix, then explore
-            returning = np.array(
-                [return_draw(c.seed, phase, iteration, n) < c.archive_share for n in numbers]
-            )
-            actions = np.stack([plan.random_actions for plan in plans])
-            plans = [replace(plan, noise=np.zeros_like(plan.noise)) for plan in plans]
-            runner = Returning(archive, actions, returning)
-        batch = run_batch(simulator, plans, runner, policy.action_space)
-        if archive is not None:
-            archive.offer(batch)
-        steps = sum(len(e.actions) for e in batch) * policy.config.action_repeat
+        batch = paper_plans(policy, range(first, first + size), phase, iteration, explore)
+        for change in hooks.explore:  # how the batch explores
+            batch = change(policy, batch, phase, iteration)
+        finished = run_batch(simulator, batch.plans, batch.runner, policy.action_space)
+        steps = sum(len(e.actions) for e in finished) * policy.config.action_repeat
         if explore:
             policy.env_steps += steps
-            if retriever is not None:  # before the buffer changes: the numbers it retrieved
-                policy.record_replays(
-                    np.array([succeeded(e, c.threshold, c.success) for e in batch], dtype=bool)
-                )
-            if c.success == "info":
-                policy.store([e for e in batch if e.reached_success])
-            else:
-                bar = policy.admission_threshold  # the bar at the batch's start
-                policy.store([e for e in batch if e.total_return >= bar])
+            for record in hooks.record:  # what is learnt of it, before anything is stored
+                record(policy, batch, finished)
+            policy.store(hooks.admit.admit(policy, finished))  # the paper: return >= tau
         else:
             policy.eval_env_steps += steps
-        episodes.extend(batch)
+        episodes.extend(finished)
+        first, used = first + size, used + steps
         if on_episodes is not None:
-            on_episodes(len(batch))
-        used += steps
+            on_episodes(len(finished))
     return episodes
 
 

@@ -306,11 +306,11 @@ def load_policy(folder: Path, env_id: str | None = None) -> NNPolicy:
     bar = meta.get("admission_threshold")
     policy.admission_threshold = config.threshold if bar is None else float(bar)
     if policy.admission_threshold < config.threshold or (
-        config.threshold_rule == "fixed" and policy.admission_threshold != config.threshold
+        config.admitting.rule == "fixed" and policy.admission_threshold != config.threshold
     ):
         raise NNPolicyError(
             f"{folder}: admission_threshold {bar!r} does not fit threshold {config.threshold!r} "
-            f"under threshold_rule {config.threshold_rule}"
+            f"under threshold_rule {config.admitting.rule}"
         )
     saved_archive = meta.get("archive")
     if saved_archive is not None:
@@ -377,7 +377,7 @@ def _restore_index(
     if restore is None:
         raise NNPolicyError(
             f"{folder} was saved with an approximate index but its config asks for "
-            f"index {policy.config.index!r}"
+            f"index {policy.config.engine.index!r}"
         )
     try:
         restore(saved, path.read_bytes(), policy.index_keys(0) if keys is None else keys)

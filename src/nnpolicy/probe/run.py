@@ -29,7 +29,8 @@ from typing import Any
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.files import LOCK_FILE, locked, write_json_atomic
-from nnpolicy.policies.config import SUCCESS_SIGNALS, NNConfig
+from nnpolicy.policies.config import NNConfig
+from nnpolicy.policies.options import SUCCESS_SIGNALS
 from nnpolicy.validation import BIG, POSITIVE, Field, check_fields, check_value
 
 PROBE_FILE = "probe.json"
@@ -78,7 +79,7 @@ class ProbeSettings:
 
     def config(self, seed: int, options: bool = True) -> NNConfig:
         """The NN config of one seed: the paper's defaults, then ``nn_options`` (``options``)."""
-        return NNConfig(
+        return NNConfig().with_options(
             **(self.nn_options if options else {}),
             threshold=1.0 if self.threshold is None else self.threshold,
             success=self.success,
@@ -251,10 +252,8 @@ def plan_probe(
         config = settings.config(0)
     except NNPolicyError as error:
         raise NNPolicyError(f"--nn-options: {error}".replace("NNConfig: ", "")) from None
-    from nnpolicy.policies import NN1, NN2
-
-    for refusing, other in ((NN1, "NN-2"), (NN2, "NN-1")):
-        wrong = config.changed(*refusing.refused_options)
+    for group, other in (("nn2", "NN-2"), ("nn1", "NN-1")):
+        wrong = [flag for flag in config.changed() if flag in NNConfig.group_flags(group)]
         if wrong:
             raise NNPolicyError(
                 f"--nn-options: {', '.join(wrong)} {'apply' if len(wrong) > 1 else 'applies'} "
