@@ -14,6 +14,7 @@ from nnpolicy.analysis.stats import flatness
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.ablations import FULL_STUDY, Ablation, Study, run_study, study_requests
 from nnpolicy.experiments.run_folder import read_metrics
+from nnpolicy.policies import NNConfig
 
 
 def test_flatness_compares_the_last_window_with_the_one_before():
@@ -48,9 +49,11 @@ def test_a_small_study_end_to_end(tmp_path):
         write_study_report(tmp_path, study, "test")
     requests = run_study(tmp_path, study, workers=1)
     assert len(requests) == 6
-    # a plan written before a setting existed still matches: the setting reads as its default
+    # a plan written in the flat form before a setting existed still matches: the setting
+    # reads as its default
     plan = json.loads((tmp_path / "plan.json").read_text())
     for record in plan:
+        record["config"] = NNConfig.from_dict(record["config"]).flat()
         del record["config"]["key_scale"]
     (tmp_path / "plan.json").write_text(json.dumps(plan))
     assert run_study(tmp_path, study, workers=1) == requests

@@ -32,7 +32,7 @@ def test_every_group_has_the_paper_s_variant_and_names_are_unique():
         assert request.iterations == comparison.iterations
         assert request.config.seed == request.seed
         for field, value in comparison.overrides.items():
-            assert getattr(request.config, field) == value
+            assert request.config.flat()[field] == value
     # the paper's variant is the defaults but for the paper's own protocol (Fig. 4's tau, Cart
     # Pole's action repeat), which every other variant of its group shares
     papers = {(c.group, c.task): c for c in COMPARISONS if c.variant == PAPER}

@@ -318,10 +318,10 @@ def test_a_sweep_on_an_exported_folder_runs_only_what_is_missing_or_named(tmp_pa
 
 def test_half_cheetah_nn2_searches_the_graph_and_the_other_runs_as_before():
     requests = paper_suite(FULL, only=NO_FIG4)
-    graph = {r.name for r in requests if r.config.index == "hnsw"}
+    graph = {r.name for r in requests if r.config.engine.index == "hnsw"}
     assert graph == {
         f"fig2/SparseHalfCheetah/{variant}/seed{seed}"
         for variant in ("nn2", "nn2-capped")
         for seed in range(5)
     }
-    assert all(r.config.index == "auto" for r in requests if r.name not in graph)
+    assert all(r.config.engine.index == "auto" for r in requests if r.name not in graph)

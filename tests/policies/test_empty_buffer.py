@@ -14,7 +14,9 @@ from nnpolicy.analysis.exploration import (
 )
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NN1, NN2, NNConfig
-from nnpolicy.policies.protocol import evaluation_episodes, noise_fn, share_draw
+from nnpolicy.policies.empty_buffer import share_draw
+from nnpolicy.policies.exploring import noise_fn
+from nnpolicy.policies.protocol import evaluation_episodes
 from nnpolicy.rollout.episodes import TRAIN, noise_alone, plan_episode
 
 POINT = "nnpolicy/PointMass-v0"

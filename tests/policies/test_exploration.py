@@ -7,8 +7,9 @@ import pytest
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NN1, NN2, NNConfig, NNPolicy
+from nnpolicy.policies.exploring import noise_fn
 from nnpolicy.policies.noise import episode_noise
-from nnpolicy.policies.protocol import evaluation_episodes, noise_fn
+from nnpolicy.policies.protocol import evaluation_episodes
 from nnpolicy.rollout.episodes import TRAIN, _generators, hold_schedule, plan_episode
 
 POINT = "nnpolicy/PointMass-v0"

@@ -58,6 +58,8 @@ class NNPolicy(ABC):
     """A nearest-neighbour policy over a buffer of successful episodes (abstract)."""
 
     kind: ClassVar[str]
+    kinds: ClassVar[dict[str, type[NNPolicy]]] = {}
+    """Every policy class by its ``kind``, as each subclass registers itself (for ``load``)."""
     open_loop: bool = False
     """Whether a whole episode's actions are fixed at its start (NN-1)."""
 
@@ -119,6 +121,11 @@ class NNPolicy(ABC):
         self.eval_env_steps = 0  # and of the protocol's evaluation episodes
         self._simulators: dict[int, BatchSimulator] = {}
         self._predict_rng = np.random.default_rng([self.config.seed, 3])
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "kind" in cls.__dict__:
+            NNPolicy.kinds[cls.kind] = cls
 
     # ----- what a subclass supplies -------------------------------------------------------
     @property
@@ -371,7 +378,7 @@ class NNPolicy(ABC):
         """Load a saved policy, checking it against ``env`` (default: the env it was saved with)."""
         from nnpolicy.policies.storage import load_policy
 
-        policy = load_policy(Path(path), env_id=env)
+        policy = load_policy(Path(path), NNPolicy.kinds, env_id=env)
         if cls is not NNPolicy and not isinstance(policy, cls):
             raise NNPolicyError(f"{path} holds an {policy.kind} policy, not {cls.kind}")
         return policy

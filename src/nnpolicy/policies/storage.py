@@ -11,6 +11,7 @@ import json
 import os
 import re
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -280,17 +281,21 @@ def _check_replays(arrays: dict[str, np.ndarray], path: Path) -> None:
         )
 
 
-def load_policy(folder: Path, env_id: str | None = None) -> NNPolicy:
-    """Load and check a saved policy; ``env_id`` overrides the environment it was saved with."""
-    from nnpolicy.policies import POLICY_CLASSES
+def load_policy(
+    folder: Path, classes: Mapping[str, type[NNPolicy]], env_id: str | None = None
+) -> NNPolicy:
+    """Load and check a saved policy; ``env_id`` overrides the environment it was saved with.
 
+    ``classes``: the policy class of each kind (``NNPolicy.load`` passes them), so that saving
+    and loading plain data knows nothing of the policies themselves.
+    """
     meta = read_meta(folder)
     arrays = read_arrays(folder, meta)
-    if meta["kind"] not in POLICY_CLASSES:
+    if meta["kind"] not in classes:
         raise NNPolicyError(f"{folder}: unknown policy kind {meta['kind']!r}")
     config = NNConfig.from_dict(meta["config"])
     chosen = env_id or meta["env_id"]
-    policy = POLICY_CLASSES[meta["kind"]](chosen, config, env_kwargs=meta["env_kwargs"])
+    policy = classes[meta["kind"]](chosen, config, env_kwargs=meta["env_kwargs"])
     mismatches = [
         f"{what} size {saved} in the file but {actual} in {chosen}"
         for what, saved, actual in (
