@@ -134,3 +134,11 @@ def test_every_committed_config_still_loads_and_keeps_its_values():
         config = NNConfig.from_dict(flat)
         assert config.flat() == {**NNConfig().flat(), **flat}
         assert kind == "ppo" or config.refusal(kind) is None
+
+
+def test_nn2_refuses_a_buffer_smaller_than_one_episode():
+    # a full-length success holds more tuples than the cap, so nothing could ever be stored
+    with pytest.raises(NNPolicyError, match="buffer_size 40 holds fewer tuples than one episode"):
+        NN2("nnpolicy/SparseReacher-v0", NNConfig(buffer_size=40))
+    assert NN2("nnpolicy/SparseReacher-v0", NNConfig(buffer_size=50)).buffer_units() == 0
+    assert NN1("nnpolicy/SparseReacher-v0", NNConfig(buffer_size=1)).buffer_units() == 0

@@ -79,7 +79,8 @@ class NNConfig:
     )
     buffer_size: int | None = option(
         None,
-        "Largest buffer (NN-1: episodes; NN-2: tuples); the oldest episodes leave first.",
+        "Largest buffer (NN-1: episodes; NN-2: tuples, at least one episode's horizon); the "
+        "oldest episodes leave first.",
         Field("int", minimum=1, maximum=BIG, optional=True),
     )
     batch_episodes: int = option(
