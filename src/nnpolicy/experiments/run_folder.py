@@ -51,7 +51,7 @@ from nnpolicy.files import (
 )
 from nnpolicy.policies import METRIC_COLUMNS, POLICY_CLASSES, NNConfig, NNPolicy
 from nnpolicy.policies.config import POLICY_KINDS
-from nnpolicy.policies.storage import META_FILE, read_meta, remove_unreferenced
+from nnpolicy.policies.storage import META_FILE, saved_iterations, tidy
 from nnpolicy.validation import COUNT, Field, check_fields
 
 CONFIG_FILE = "config.json"
@@ -168,9 +168,7 @@ def _read_rows(folder: Path, limit: int | None = None) -> list[dict[str, float]]
 
 
 def _checkpoint_iterations(folder: Path) -> int | None:
-    if not (folder / CHECKPOINT / META_FILE).is_file():
-        return None
-    return int(read_meta(folder / CHECKPOINT)["iterations_done"])
+    return saved_iterations(folder / CHECKPOINT)
 
 
 def read_metrics(folder: Path) -> list[dict[str, float]]:
@@ -359,7 +357,7 @@ def _reopen(folder: Path, spec: RunSpec, explicit: Collection[str] = ()) -> Run:
             )
         # Everything read is sound: from here on the folder may change.
         remove_partials(folder)
-        remove_unreferenced(folder / CHECKPOINT, read_meta(folder / CHECKPOINT))
+        tidy(folder / CHECKPOINT)
         written = (folder / METRICS_JSONL).read_text()
         if written != _jsonl(rows) or not (folder / METRICS_CSV).is_file():
             write_metrics(folder, rows)

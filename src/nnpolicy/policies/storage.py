@@ -169,6 +169,21 @@ def remove_unreferenced(folder: Path, meta: dict[str, Any]) -> None:
             remove(old)
 
 
+def saved_iterations(folder: Path) -> int | None:
+    """The iterations the policy saved in ``folder`` had done; None when it holds no policy.
+
+    What a run folder asks of its checkpoint: its ``policy.json`` is read and checked whole.
+    """
+    if not (folder / META_FILE).is_file():
+        return None
+    return int(read_meta(folder)["iterations_done"])
+
+
+def tidy(folder: Path) -> None:
+    """Remove what a stopped save left in ``folder``: files its ``policy.json`` does not name."""
+    remove_unreferenced(folder, read_meta(folder))
+
+
 def index_state(index: Any) -> tuple[dict[str, Any], bytes | None]:
     """An index's saved state: exact indexes are rebuilt from the buffer, so need none."""
     state = getattr(index, "state", None)
