@@ -26,19 +26,33 @@ class Crash(BaseException):
 
 
 class Boundaries:
-    """Counts the durable steps of a run (fsync, rename, unlink) and dies at the n-th."""
+    """Counts the durable steps of a run (fsync, rename, unlink) and dies at the n-th.
 
-    def __init__(self, monkeypatch, crash_at=None):
-        self.count, self.crash_at = 0, crash_at
+    Only steps on files under ``root`` count: the machine-wide register of running runs
+    (``nnpolicy.threads``) also renames and removes files, as many times as other runs on the
+    machine come and go, which would move the boundaries between two otherwise equal runs.
+    """
+
+    def __init__(self, monkeypatch, root, crash_at=None):
+        self.count, self.crash_at, self.root = 0, crash_at, str(root)
         for name in ("fsync", "replace", "rename", "unlink"):
             original = getattr(os, name)
             monkeypatch.setattr(os, name, self._wrap(original))
 
+    def _inside(self, target) -> bool:
+        if isinstance(target, int):  # fsync's file descriptor
+            try:
+                target = os.readlink(f"/proc/self/fd/{target}")
+            except OSError:
+                return True
+        return str(target).startswith(self.root)
+
     def _wrap(self, original):
         def step(*args, **kwargs):
-            self.count += 1
-            if self.count == self.crash_at:
-                raise Crash
+            if args and self._inside(args[0]):
+                self.count += 1
+                if self.count == self.crash_at:
+                    raise Crash
             return original(*args, **kwargs)
 
         return step
@@ -88,7 +102,7 @@ def assert_clean(folder):
 def test_a_stop_at_every_write_boundary_resumes_equal(tmp_path, monkeypatch, policy, index):
     whole = tmp_path / "whole"
     with monkeypatch.context() as patch:
-        counter = Boundaries(patch)
+        counter = Boundaries(patch, tmp_path)
         train(whole, spec(policy, index))
     reference = outcome(whole)
     assert reference[2][0]["backend"] == ("ivf" if index == "ivf" else "exact")
@@ -96,7 +110,7 @@ def test_a_stop_at_every_write_boundary_resumes_equal(tmp_path, monkeypatch, pol
     for crash_at in range(1, counter.count + 1):
         folder = tmp_path / f"stopped-{crash_at}"
         with monkeypatch.context() as patch:
-            Boundaries(patch, crash_at)
+            Boundaries(patch, tmp_path, crash_at)
             with pytest.raises(Crash):
                 train(folder, spec(policy, index))
         train(folder, spec(policy, index), resume=True)
@@ -112,7 +126,7 @@ def test_a_stop_while_resuming_or_replacing_loses_nothing(tmp_path, monkeypatch)
     template = tmp_path / "template"
     train(template, spec("nn2", "ivf", iterations=1))
     with monkeypatch.context() as patch:
-        counter = Boundaries(patch)
+        counter = Boundaries(patch, tmp_path)
         train(tmp_path / "count", spec("nn2", "ivf", iterations=3), resume=False)
     for crash_at in range(1, counter.count + 1):
         folder = tmp_path / f"resumed-{crash_at}"
@@ -121,7 +135,7 @@ def test_a_stop_while_resuming_or_replacing_loses_nothing(tmp_path, monkeypatch)
         with (folder / "metrics.jsonl").open("a") as handle:
             handle.write('{"iteration": 2, "eval_')
         with monkeypatch.context() as patch:
-            Boundaries(patch, crash_at)
+            Boundaries(patch, tmp_path, crash_at)
             try:
                 train(folder, spec("nn2", "ivf", iterations=3), resume=True)
             except Crash:
@@ -136,7 +150,7 @@ def test_a_stop_while_resuming_or_replacing_loses_nothing(tmp_path, monkeypatch)
         folder = tmp_path / f"forced-{crash_at}"
         shutil.copytree(reference_folder, folder)
         with monkeypatch.context() as patch:
-            Boundaries(patch, crash_at)
+            Boundaries(patch, tmp_path, crash_at)
             try:
                 train(folder, other, force=True)
             except Crash:
