@@ -1,4 +1,4 @@
-"""Running the requests of a sweep: in a local process pool, or on Ray.
+"""One scheduler for every sweep's runs: in a local process pool, or on Ray.
 
 Runs are independent and each writes its own folder, so a sweep that is stopped and started
 again skips the finished runs and resumes the others from their last checkpoint.
@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from nnpolicy import threads
 from nnpolicy.errors import NNPolicyError
@@ -35,6 +35,7 @@ from nnpolicy.validation import Field, check_value
 BACKENDS = ("local", "ray")
 STICKY_FILE = "sticky.json"
 SEARCH_FILE = "search.json"
+T = TypeVar("T")
 
 
 def limit_threads() -> None:
@@ -148,19 +149,63 @@ def run_requests(
     on_start: Callable[[RunRequest], None] | None = None,
     on_done: Callable[[RunRequest], None] | None = None,
 ) -> None:
-    """Run every request not yet done, ``workers`` at a time."""
+    """Run every request not yet done, ``workers`` at a time (see ``schedule``)."""
+    schedule(
+        requests,
+        execute,
+        lambda request: (request, str(runs_root / request.name)),
+        done=lambda request: is_done(request, runs_root / request.name),
+        workers=workers,
+        backend=backend,
+        ray_address=ray_address,
+        on_start=on_start,
+        on_done=on_done,
+    )
+
+
+def schedule(
+    items: Sequence[T],
+    work: Callable[..., Any],
+    arguments: Callable[[T], tuple[Any, ...]],
+    *,
+    done: Callable[[T], bool],
+    workers: int = 2,
+    backend: str = "local",
+    ray_address: str | None = None,
+    in_process: bool = False,
+    on_start: Callable[[T], None] | None = None,
+    on_done: Callable[[T], None] | None = None,
+) -> None:
+    """Call ``work(*arguments(item))`` for every item not yet ``done``, ``workers`` at a time.
+
+    Every sweep runs through here: ``nnpolicy reproduce`` (the paper's runs and the beyond
+    comparisons), ``nnpolicy ablate`` and ``nnpolicy probe``. ``work`` must be a module-level
+    function, since it is sent to spawned processes (``backend`` local) or to Ray workers
+    (ray, at ``ray_address`` or on a cluster started here). An item already done is reported
+    to ``on_done`` and not run. ``in_process``: with one worker, or only one item left, call
+    ``work`` in this process instead of starting a pool. A failed item stops the sweep with its
+    own error.
+    """
     check_workers(workers, backend)
     pending = []
-    for request in requests:
-        if is_done(request, runs_root / request.name):
+    for item in items:
+        if done(item):
             if on_done is not None:
-                on_done(request)
+                on_done(item)
         else:
-            pending.append(request)
+            pending.append(item)
     if not pending:
         return
+    if in_process and (workers == 1 or len(pending) == 1):
+        for item in pending:
+            if on_start is not None:
+                on_start(item)
+            work(*arguments(item))
+            if on_done is not None:
+                on_done(item)
+        return
     if backend == "ray":
-        _run_on_ray(pending, runs_root, workers, ray_address, on_start, on_done)
+        _run_on_ray(pending, work, arguments, workers, ray_address, on_start, on_done)
         return
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
 
@@ -170,50 +215,51 @@ def run_requests(
                 future.result()  # a failed run stops the sweep with its own error
             return list(finished)
 
-        _schedule(
+        _keep_running(
             pending,
             workers,
-            lambda request: pool.submit(execute, request, str(runs_root / request.name)),
+            lambda item: pool.submit(work, *arguments(item)),
             wait_local,
             on_start,
             on_done,
         )
 
 
-def _schedule(
-    pending: list[RunRequest],
+def _keep_running(
+    pending: list[T],
     workers: int,
-    submit: Callable[[RunRequest], Any],
+    submit: Callable[[T], Any],
     wait_some: Callable[[list[Any]], list[Any]],
-    on_start: Callable[[RunRequest], None] | None,
-    on_done: Callable[[RunRequest], None] | None,
+    on_start: Callable[[T], None] | None,
+    on_done: Callable[[T], None] | None,
 ) -> None:
-    """Keep ``workers`` runs in flight until every request is done, whatever runs them.
+    """Keep ``workers`` items in flight until every one is done, whatever runs them.
 
-    ``submit`` starts one run and returns its handle; ``wait_some`` blocks until at least one
-    of the handles finishes, raises a failed run's error, and returns the finished handles.
+    ``submit`` starts one item and returns its handle; ``wait_some`` blocks until at least one
+    of the handles finishes, raises a failed item's error, and returns the finished handles.
     """
-    running: dict[Any, RunRequest] = {}
+    running: dict[Any, T] = {}
     queue = list(pending)
     while queue or running:
         while queue and len(running) < workers:
-            request = queue.pop(0)
-            running[submit(request)] = request
+            item = queue.pop(0)
+            running[submit(item)] = item
             if on_start is not None:
-                on_start(request)
+                on_start(item)
         for handle in wait_some(list(running)):
-            request = running.pop(handle)
+            item = running.pop(handle)
             if on_done is not None:
-                on_done(request)
+                on_done(item)
 
 
 def _run_on_ray(
-    pending: list[RunRequest],
-    runs_root: Path,
+    pending: list[T],
+    work: Callable[..., Any],
+    arguments: Callable[[T], tuple[Any, ...]],
     workers: int,
     address: str | None,
-    on_start: Callable[[RunRequest], None] | None,
-    on_done: Callable[[RunRequest], None] | None,
+    on_start: Callable[[T], None] | None,
+    on_done: Callable[[T], None] | None,
 ) -> None:
     try:
         import ray
@@ -225,7 +271,7 @@ def _run_on_ray(
             ray.init(address=address, log_to_driver=False)
         else:
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-    remote = ray.remote(num_cpus=1)(execute)
+    remote = ray.remote(num_cpus=1)(work)
 
     def wait_ray(refs: list[Any]) -> list[Any]:
         ready, _ = ray.wait(refs, num_returns=1)
@@ -233,10 +279,10 @@ def _run_on_ray(
         return list(ready)
 
     try:
-        _schedule(
+        _keep_running(
             pending,
             workers,
-            lambda request: remote.remote(request, str(runs_root / request.name)),
+            lambda item: remote.remote(*arguments(item)),
             wait_ray,
             on_start,
             on_done,

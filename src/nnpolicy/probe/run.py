@@ -21,9 +21,7 @@ import importlib.util
 import json
 import time
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -432,6 +430,8 @@ def probe(
     sticky_episodes: int = 20,
     ppo: bool = True,
     workers: int = 2,
+    backend: str = "local",
+    ray_address: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     nn_options: dict[str, Any] | None = None,
     on_plan: Callable[[list[Job]], None] | None = None,
@@ -446,13 +446,14 @@ def probe(
     and Stable-Baselines3 installed PPO for ``budget`` steps. ``nn_options`` (``NNConfig``
     fields, ``ProbeSettings.nn_options``) change NN-1 and NN-2. Parts already done in ``out``
     are kept, unfinished NN runs resumed. ``workers`` parts run at a time (1: in this
-    process). Then writes the card (``nnpolicy.probe.card.write_card``) and returns the path of
-    ``card.md``.
+    process), on ``backend`` at ``ray_address`` as every sweep's
+    (``nnpolicy.experiments.backends.schedule``). Then writes the card
+    (``nnpolicy.probe.card.write_card``) and returns the path of ``card.md``.
     """
-    from nnpolicy.experiments.backends import check_workers
+    from nnpolicy.experiments.backends import check_workers, schedule
     from nnpolicy.probe.card import write_card
 
-    check_workers(workers, "local")
+    check_workers(workers, backend)
     settings = plan_probe(
         env_id,
         threshold=threshold,
@@ -474,45 +475,19 @@ def probe(
         planned = jobs(settings)
         if on_plan is not None:
             on_plan(planned)
-        pending = []
-        for job in planned:
-            if is_done(settings, job, out / job.name):
-                if on_done is not None:
-                    on_done(job)
-            else:
-                pending.append(job)
-        _run_jobs(settings, pending, out, workers, on_done)
+        data = settings.to_dict()
+        schedule(
+            planned,
+            run_job,
+            lambda job: (data, job.kind, job.seed, str(out / job.name)),
+            done=lambda job: is_done(settings, job, out / job.name),
+            workers=workers,
+            backend=backend,
+            ray_address=ray_address,
+            in_process=True,
+            on_done=on_done,
+        )
         return write_card(out)
-
-
-def _run_jobs(
-    settings: ProbeSettings,
-    pending: list[Job],
-    out: Path,
-    workers: int,
-    on_done: Callable[[Job], None] | None,
-) -> None:
-    data = settings.to_dict()
-    if workers == 1 or len(pending) <= 1:
-        for job in pending:
-            run_job(data, job.kind, job.seed, str(out / job.name))
-            if on_done is not None:
-                on_done(job)
-        return
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        running: dict[Future[str], Job] = {}
-        queue = list(pending)
-        while queue or running:
-            while queue and len(running) < workers:
-                job = queue.pop(0)
-                future = pool.submit(run_job, data, job.kind, job.seed, str(out / job.name))
-                running[future] = job
-            finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
-            for future in finished:
-                future.result()  # a failed part stops the probe with its own error
-                job = running.pop(future)
-                if on_done is not None:
-                    on_done(job)
 
 
 def export_probe(folder: Path, target: Path) -> Path:
