@@ -8,6 +8,7 @@ training protocol that drives any of them (iterations, evaluation, metrics) is
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -116,6 +117,9 @@ class NNPolicy(ABC):
         # the bar a training episode's return must reach to enter the buffer: tau, or under
         # threshold_rule top-k the bar that rises with the buffer (``admission.TopK``)
         self.admission_threshold = float(self.config.threshold)
+        self.index_provenance = "built"
+        """How the index came to be: built here, or on loading restored from a saved index this
+        installation signed, or rebuilt from the buffer's keys (``nnpolicy.trust``)."""
         self.iterations_done = 0
         self.env_steps = 0  # environment steps of the training episodes so far
         self.eval_env_steps = 0  # and of the protocol's evaluation episodes
@@ -185,8 +189,31 @@ class NNPolicy(ABC):
     # ----- the protocol (nnpolicy.policies.protocol), as methods ---------------------------
     run_episodes = protocol.run_episodes
     """Episodes of one phase of the protocol, in batches (see ``protocol.run_episodes``)."""
-    learn = protocol.learn
-    """More iterations of the protocol; returns the policy (see ``protocol.learn``)."""
+    def learn(
+        self,
+        iterations: int,
+        callback: Callable[[dict[str, float]], None] | None = None,
+        on_episodes: Callable[[int], None] | None = None,
+        tensorboard_log: str | Path | None = None,
+    ) -> NNPolicy:
+        """More iterations of the protocol; returns the policy (see ``protocol.learn``).
+
+        ``tensorboard_log``: a folder to log each iteration's metrics in as TensorBoard scalars,
+        at step = the iteration, after ``callback`` has seen them (``nnpolicy[tensorboard]``).
+        """
+        if tensorboard_log is None:
+            return protocol.learn(self, iterations, callback, on_episodes)
+        from nnpolicy.tensorboard import ScalarLog
+
+        with ScalarLog(tensorboard_log) as log:
+
+            def logged(metrics: dict[str, float]) -> None:
+                if callback is not None:
+                    callback(metrics)
+                log.write(metrics)
+
+            return protocol.learn(self, iterations, logged, on_episodes)
+
     evaluate = protocol.evaluate
     """Noise off, buffer frozen, optionally sticky actions (see ``protocol.evaluate``)."""
 
@@ -365,6 +392,40 @@ class NNPolicy(ABC):
         actions = np.clip(actions, low, high)
         new_state = PredictState(retrieval, steps + 1, noise)
         return (actions[0] if single else actions), new_state
+
+    # ----- Minari datasets (nnpolicy[minari]) ---------------------------------------------
+    @classmethod
+    def from_dataset(
+        cls,
+        dataset_id: str,
+        config: NNConfig | None = None,
+        *,
+        take_all: bool = False,
+        datasets_path: str | Path | None = None,
+    ) -> NNPolicy:
+        """A policy on a local Minari dataset's environment holding the dataset's episodes.
+
+        The episodes enter the buffer through the config's admission rule (return >= tau, or
+        ``info["is_success"]`` with success info), or all of them with ``take_all``; the
+        environment is the one the dataset's spec recovers, with its time limit and action
+        repeat. ``datasets_path``: the folder of local datasets (else ``MINARI_DATASETS_PATH``,
+        else ``~/.minari/datasets``). See ``nnpolicy.policies.datasets``.
+        """
+        from nnpolicy.policies.datasets import policy_from_dataset
+
+        if cls is NNPolicy:
+            raise NNPolicyError("build a dataset's policy as NN1.from_dataset or NN2.from_dataset")
+        return policy_from_dataset(
+            cls, dataset_id, config, take_all=take_all, datasets_path=datasets_path
+        )
+
+    def export_dataset(self, dataset_id: str, **options: Any) -> Path:
+        """Write the buffer's episodes as the local Minari dataset ``dataset_id`` (returns its
+        folder; options: ``nnpolicy.policies.datasets.export_dataset``'s).
+        """
+        from nnpolicy.policies.datasets import export_dataset
+
+        return export_dataset(self, dataset_id, **options)
 
     # ----- saving ---------------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:

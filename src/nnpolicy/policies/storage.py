@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from nnpolicy import trust
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.files import partial_name, remove, remove_partials, replace, write_json_atomic
 from nnpolicy.index.approximate import APPROXIMATE
@@ -68,6 +69,7 @@ INDEX_FIELDS = {
     "removed": Field("int", minimum=0, maximum=10**15, optional=True),
     "next_id": Field("int", minimum=0, maximum=10**15, optional=True),
     "recall": Field("float", minimum=0.0, maximum=1.0, optional=True),
+    "signature": Field("str", optional=True),
 }
 
 
@@ -152,6 +154,7 @@ def _index_record(folder: Path, index: Any) -> dict[str, Any]:
         record["file"], record["sha256"] = _write_data_file(
             folder, "index", ".faiss", lambda handle: handle.write(blob)
         )
+        record["signature"] = trust.sign(blob)
     return record
 
 
@@ -340,11 +343,12 @@ def load_policy(
             saved_archive, policy.observation_size, policy.action_size, str(folder / META_FILE)
         )
     saved_index = meta.get("index_state", {"backend": "exact"})
-    if saved_index["backend"] in APPROXIMATE:
-        _restore_index(policy, folder, saved_index)
+    restored = saved_index["backend"] in APPROXIMATE and _restore_index(policy, folder, saved_index)
+    if restored:
         policy.rebuild_step_index()
     else:
         policy.rebuild_index()
+    policy.index_provenance = "restored" if restored else "rebuilt"
     _restore_step_index(policy, folder, meta.get("step_index_state"))
     policy.iterations_done = int(meta["iterations_done"])
     policy.env_steps = int(meta["env_steps"])
@@ -371,7 +375,8 @@ def _restore_step_index(policy: NNPolicy, folder: Path, saved: dict[str, Any] | 
             f"{folder}: {META_FILE} holds a step_index_state but the config has no replan_drift"
         )
     if saved["backend"] in APPROXIMATE:
-        _restore_index(policy, folder, saved, policy.step_index, policy.step_keys(0))
+        if not _restore_index(policy, folder, saved, policy.step_index, policy.step_keys(0)):
+            policy.rebuild_step_index()
 
 
 def _restore_index(
@@ -380,9 +385,11 @@ def _restore_index(
     saved: dict[str, Any],
     target: Any = None,
     keys: np.ndarray | None = None,
-) -> None:
+) -> bool:
     """Take up the saved approximate index, so that the loaded policy searches as the saved one.
 
+    Only an index this installation signed is handed to faiss's reader (``nnpolicy.trust``);
+    for any other this returns False and the caller rebuilds the index from the buffer's keys.
     ``target`` and ``keys``: another index of the policy and its keys (default: the index of
     its retrieval keys).
     """
@@ -399,7 +406,11 @@ def _restore_index(
             f"{folder} was saved with an approximate index but its config asks for "
             f"index {policy.config.engine.index!r}"
         )
+    data = path.read_bytes()
+    if not trust.signed_here(data, saved.get("signature")):
+        return False
     try:
-        restore(saved, path.read_bytes(), policy.index_keys(0) if keys is None else keys)
+        restore(saved, data, policy.index_keys(0) if keys is None else keys)
     except (ValueError, RuntimeError) as error:
         raise NNPolicyError(f"{path} cannot be used: {error}") from None
+    return True
