@@ -5,14 +5,15 @@ import json
 import numpy as np
 import pytest
 
-from nnpolicy.analysis import exploration
-from nnpolicy.analysis.exploration import (
+from nnpolicy.analysis.exploration import markdown
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments import exploration
+from nnpolicy.experiments.exploration import (
     KINDS,
     exploration_table,
     kind_episodes,
     wilson_interval,
 )
-from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NN1, NN2, NNConfig
 from nnpolicy.policies.empty_buffer import share_draw
 from nnpolicy.policies.exploring import noise_fn
@@ -301,4 +302,4 @@ def test_the_committed_table_recomputes_and_its_page_is_its_json():
         episodes = kind_episodes(task, BY_NAME[name], data["tasks"][task]["episodes"])
         assert exploration.cell(episodes, 1.0) == data["tasks"][task]["cells"][name]
     table = {key: value for key, value in data.items() if key != "command"}
-    assert (folder / "exploration.md").read_text() == exploration.markdown(table, data["command"])
+    assert (folder / "exploration.md").read_text() == markdown(table, data["command"])

@@ -57,7 +57,8 @@ def add_parser(sub: Subparsers) -> None:
 
 def cmd_explore(args: argparse.Namespace) -> None:
     """Print (and write) the chance that one pure-exploration episode reaches the goal."""
-    from nnpolicy.analysis.exploration import KINDS, episode_counts, exploration_table, write_table
+    from nnpolicy.analysis.exploration import write_table
+    from nnpolicy.experiments.exploration import KINDS, episode_counts, exploration_table
 
     env_ids, counts = episode_counts(args.env, args.episodes, args.task_episodes, args.out)
     with counting_progress("cells", transient=True) as progress:

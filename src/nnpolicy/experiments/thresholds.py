@@ -27,11 +27,14 @@ SEED = 0
 
 def exploration_returns(env_id: str, episodes: int, seed: int = SEED) -> np.ndarray:
     """The returns of ``episodes`` uniform-random episodes, as an empty buffer explores."""
+    from nnpolicy.experiments.exploration import explore_empty
     from nnpolicy.policies import NN1, NNConfig
-    from nnpolicy.policies.protocol import evaluation_episodes
+    from nnpolicy.policies.protocol import EVALUATION_WIDTH
+    from nnpolicy.rollout.episodes import EVALUATE_SAVED
 
     policy = NN1(env_id, NNConfig(seed=seed))
-    return np.array([e.total_return for e in evaluation_episodes(policy, episodes)])
+    ran = explore_empty(policy, episodes, EVALUATE_SAVED, 0, width=EVALUATION_WIDTH)
+    return np.array([e.total_return for e in ran])
 
 
 def measured_returns(folder: Path, tasks: Iterable[str], episodes: int) -> dict[str, list[float]]:

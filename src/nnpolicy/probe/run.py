@@ -360,6 +360,7 @@ def run_random(settings: ProbeSettings, seed: int, folder: Path) -> None:
     NN runs of the seed until their first success, whose episode is the same (unless
     ``nn_options`` change how an empty buffer explores: random stays uniform random).
     """
+    from nnpolicy.experiments.exploration import explore_empty
     from nnpolicy.policies import NN1
     from nnpolicy.rollout.episodes import TRAIN
 
@@ -372,11 +373,11 @@ def run_random(settings: ProbeSettings, seed: int, folder: Path) -> None:
     counts: list[int] = []
     for iteration in range(settings.iterations):
         started = time.perf_counter()
-        episodes = policy.run_episodes(
+        episodes = explore_empty(
+            policy,
             settings.train_episodes if settings.train_steps is None else settings.train_steps,
             TRAIN,
             iteration,
-            explore=False,
             until_steps=settings.train_steps,
             width=settings.config(seed).batch_episodes,  # batches as the NN runs explore them
         )
