@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from nnpolicy.errors import NNPolicyError
@@ -70,7 +71,7 @@ def test_an_option_set_to_its_default_leaves_its_group_absent():
 
 def test_every_option_has_a_flag_help_rule_and_section():
     flags = [option.flag for option in OPTIONS]
-    assert len(flags) == len(set(flags)) == len(NNConfig().flat()) == 38
+    assert len(flags) == len(set(flags)) == len(NNConfig().flat()) == 39
     assert all(option.help and option.rule for option in OPTIONS)
     paper = [option.flag for option in OPTIONS if option.section == PAPER]
     assert paper[:3] == ["threshold", "train_episodes", "eval_episodes"] and len(paper) == 12
@@ -142,3 +143,26 @@ def test_nn2_refuses_a_buffer_smaller_than_one_episode():
         NN2("nnpolicy/SparseReacher-v0", NNConfig(buffer_size=40))
     assert NN2("nnpolicy/SparseReacher-v0", NNConfig(buffer_size=50)).buffer_units() == 0
     assert NN1("nnpolicy/SparseReacher-v0", NNConfig(buffer_size=1)).buffer_units() == 0
+
+
+@pytest.mark.parametrize("cls", [NN1, NN2])
+def test_until_success_stores_each_episode_up_to_the_step_its_return_reaches_tau(cls):
+    options = {"until_success": True, "train_episodes": 30, "eval_episodes": 5, "seed": 2}
+    policy = cls("nnpolicy/SparseReacher-v0", NNConfig().with_options(**options)).learn(2)
+    whole = cls(
+        "nnpolicy/SparseReacher-v0", NNConfig().with_options(**{**options, "until_success": False})
+    )
+    whole.learn(1)
+    b = policy.buffer
+    assert b.episodes > 0
+    for start, length in zip(b.starts, b.lengths, strict=True):
+        returns = np.cumsum(b.rewards[start : start + length])
+        assert returns[-1] >= 1.0 and (length == 1 or returns[-2] < 1.0)
+    assert policy.buffer.steps < whole.buffer.steps * 2  # cut short: fewer tuples per episode
+
+
+def test_until_success_needs_the_papers_success_rule():
+    with pytest.raises(NNPolicyError, match="until_success cuts an episode"):
+        NNConfig().with_options(until_success=True, success="info")
+    with pytest.raises(NNPolicyError, match="until_success cuts an episode"):
+        NNConfig().with_options(until_success=True, threshold_rule="top-k")

@@ -92,7 +92,7 @@ def _flag(
     defaults[dest] = default
     shown = "unset" if default is None else default
     text = f"{help.rstrip('.')} (default: {shown})".replace("%", "%%")
-    if "metavar" not in kwargs and kwargs.get("choices") is None:
+    if "metavar" not in kwargs and kwargs.get("choices") is None and "action" not in kwargs:
         kwargs["metavar"] = {int: "N", float: "X"}.get(kwargs.get("type", str), "TEXT")
     parser.add_argument(f"--{name}", dest=dest, default=argparse.SUPPRESS, help=text, **kwargs)
 
@@ -143,14 +143,18 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
                 option.section if option.section == PAPER else f"beyond the paper: {option.section}"
             )
             sections[option.section] = train.add_argument_group(title)
+        parse: dict[str, Any] = (
+            {"action": argparse.BooleanOptionalAction}
+            if option.rule.kind == "bool"
+            else {"type": types[option.rule.kind], "choices": option.rule.choices}
+        )
         _flag(
             sections[option.section],
             defaults,
             option.flag.replace("_", "-"),
             option.default,
             option.help,
-            type=types[option.rule.kind],
-            choices=option.rule.choices,
+            **parse,
         )
     _flag(
         train,

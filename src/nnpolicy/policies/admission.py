@@ -7,6 +7,7 @@ stored episodes and raises the bar to the k-th best return (``TopK.after_store``
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -78,9 +79,36 @@ class TopK(Admission):
             policy.admission_threshold = max(policy.admission_threshold, kth)
 
 
+class UntilSuccess(Admission):
+    """The paper's rule, each admitted episode stored only up to the step its return reaches tau.
+
+    The steps after success were never judged by the threshold (an episode is admitted for
+    reaching tau, whatever it does next), and on Sparse Half-Cheetah they are where the
+    stored cheetahs flip onto their backs (``scripts/until_success.py``).
+    """
+
+    def admit(self, policy: NNPolicy, episodes: list[Episode]) -> list[Episode]:
+        """The admitted episodes, each cut after the step where its return first reaches tau."""
+        threshold = policy.config.threshold
+        cut = []
+        for episode in super().admit(policy, episodes):
+            steps = int(np.argmax(np.cumsum(episode.rewards) >= threshold)) + 1
+            cut.append(
+                replace(
+                    episode,
+                    observations=episode.observations[:steps],
+                    actions=episode.actions[:steps],
+                    rewards=episode.rewards[:steps],
+                )
+            )
+        return cut
+
+
 def admission_for(config: NNConfig) -> Admission:
     """The admission rule the config asks for (the paper's when it names none)."""
     rule = config.admitting
+    if rule.until_success:
+        return UntilSuccess()
     if rule.success == "info":
         return SuccessInfo()
     if rule.rule == "top-k":

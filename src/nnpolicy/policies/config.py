@@ -151,6 +151,11 @@ class NNConfig:
                 f"threshold_rule {a.rule} ranks episodes by return; with success info use "
                 "threshold_rule fixed"
             )
+        if a is not None and a.until_success and (a.success != "return" or a.rule != "fixed"):
+            problems.append(
+                "until_success cuts an episode where its return reaches tau, so it needs "
+                "success return and threshold_rule fixed"
+            )
         if nn1 is not None and nn1.replan_drift is not None:
             judged = [flag for flag in ("choose", "prune_unreliable") if _changed(nn1, flag)]
             if judged:

@@ -199,6 +199,14 @@ class Admission:
         "full horizon, until not one would. It must be at least one horizon.",
         Field("int", minimum=1, maximum=BIG, optional=True),
     )
+    until_success: bool = option(
+        False,
+        "Store each admitted episode only up to its success: its steps until the return first "
+        "reaches tau, not the ones after, which the threshold never judged (NN-1 then replays "
+        "the stored steps and issues the centre action past them). Not with success info or "
+        "threshold_rule top-k.",
+        Field("bool"),
+    )
 
 
 @dataclass(frozen=True)
