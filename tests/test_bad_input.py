@@ -13,8 +13,8 @@ import pytest
 
 from nnpolicy.cli import main
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.paper_runs import Scale
 from nnpolicy.experiments.run_folder import RunSpec, open_run, train
-from nnpolicy.experiments.suite import Scale
 from nnpolicy.files import LOCK_FILE
 from nnpolicy.index import make_index
 from nnpolicy.policies import NN1, NN2, NNConfig, NNPolicy

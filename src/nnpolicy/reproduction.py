@@ -11,8 +11,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from nnpolicy.analysis.report import rebuild, write_report
+from nnpolicy.experiments.paper_runs import PAPER_EXPERIMENTS, RunRequest, Scale
 from nnpolicy.experiments.reproduce import export_runs, run_sweep
-from nnpolicy.experiments.suite import PAPER_EXPERIMENTS, RunRequest, Scale
 
 __all__ = ["export", "rebuild", "reproduce"]
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nnpolicy.analysis.records import Sweep, best_final_policies, fig2, fig3, fig4, gather, table1
-from nnpolicy.experiments.suite import RunRequest
+from nnpolicy.experiments.paper_runs import RunRequest
 from nnpolicy.policies import METRIC_COLUMNS, NNConfig
 
 

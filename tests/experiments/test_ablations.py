@@ -92,8 +92,8 @@ def test_the_committed_study_rebuilds_byte_for_byte(tmp_path):
 @pytest.mark.parametrize("index", ["exact", "ivf"])
 def test_a_search_check_evaluates_the_final_policy_with_both_searches(tmp_path, index):
     from nnpolicy.experiments.backends import SEARCH_FILE, execute, is_done
+    from nnpolicy.experiments.paper_runs import RunRequest
     from nnpolicy.experiments.run_folder import CHECKPOINT
-    from nnpolicy.experiments.suite import RunRequest
     from nnpolicy.policies import NNConfig, NNPolicy
 
     config = NNConfig().with_options(train_episodes=20, eval_episodes=12, seed=0, index=index)

@@ -16,8 +16,8 @@ from nnpolicy.experiments.beyond import (
     check_comparisons,
     comparison_of,
 )
+from nnpolicy.experiments.paper_runs import FULL, QUICK, Scale, paper_suite
 from nnpolicy.experiments.run_folder import read_metrics
-from nnpolicy.experiments.suite import FULL, QUICK, Scale, paper_suite
 from nnpolicy.reproduction import reproduce
 
 

@@ -104,7 +104,7 @@ def same_numbers(new, old, where=""):
 
 
 def test_the_committed_probe_suite_rebuilds_from_its_files(tmp_path):
-    from nnpolicy.probe.suite import SUITES
+    from nnpolicy.probe.benchmark_suites import SUITES
 
     probes = ROOT / "docs" / "results" / "probe"
     clone = clone_of(probes, tmp_path / "probe", "docs/results/probe")

@@ -14,8 +14,8 @@ import pytest
 from nnpolicy.cli import main
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.backends import is_done
+from nnpolicy.experiments.paper_runs import FIG2_TASKS, FULL, QUICK, paper_suite
 from nnpolicy.experiments.run_folder import read_metrics
-from nnpolicy.experiments.suite import FIG2_TASKS, FULL, QUICK, paper_suite
 from nnpolicy.reproduction import reproduce
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -1,6 +1,6 @@
 """A sweep small enough for tests: the paper's experiments at a few episodes each."""
 
-from nnpolicy.experiments.suite import FIG2_TASKS, Scale
+from nnpolicy.experiments.paper_runs import FIG2_TASKS, Scale
 
 TINY = Scale(
     seeds=2,

@@ -9,7 +9,7 @@ import pytest
 
 from nnpolicy.cli import main
 from nnpolicy.probe import card_data
-from nnpolicy.probe.suite import (
+from nnpolicy.probe.benchmark_suites import (
     SUITES,
     Published,
     SuiteTask,

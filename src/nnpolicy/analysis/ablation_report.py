@@ -26,8 +26,8 @@ from nnpolicy.analysis.stats import (
 )
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.ablations import Study, study_requests
+from nnpolicy.experiments.paper_runs import RunRequest
 from nnpolicy.experiments.run_folder import read_metrics
-from nnpolicy.experiments.suite import RunRequest
 from nnpolicy.files import write_json_atomic, write_text_atomic
 
 STUDY_FILE = "study.json"

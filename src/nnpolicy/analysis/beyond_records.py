@@ -16,7 +16,7 @@ import numpy as np
 from nnpolicy.analysis.records import Record, Sweep
 from nnpolicy.analysis.stats import curve_band, final_value, mean_ci
 from nnpolicy.experiments.beyond import MEASURES, PAPER, Comparison, comparison_of, listed_order
-from nnpolicy.experiments.suite import RunRequest
+from nnpolicy.experiments.paper_runs import RunRequest
 
 
 @dataclass

@@ -32,9 +32,9 @@ from nnpolicy.analysis.stats import (
     median_ci,
 )
 from nnpolicy.experiments.backends import STICKY_FILE, is_done
+from nnpolicy.experiments.paper_runs import FIG2_TASKS, STICKY_LEVELS, RunRequest
 from nnpolicy.experiments.parametric import read_result
 from nnpolicy.experiments.run_folder import read_metrics
-from nnpolicy.experiments.suite import FIG2_TASKS, STICKY_LEVELS, RunRequest
 from nnpolicy.experiments.thresholds import read_returns
 
 REACH_LEVELS = (0.5, 0.9)

@@ -1,7 +1,7 @@
 """The reproduction report: ``report.md`` and ``summary.json`` of a sweep, from its files only.
 
 The numbers are gathered by ``nnpolicy.analysis.records`` and the figures drawn by
-``nnpolicy.analysis.figures``; this module writes the markdown around them and the records as
+``nnpolicy.analysis.report_figures``; this module writes the markdown around them and the records as
 JSON. Nothing is run here: ``rebuild`` reports on whatever the sweep's folder holds.
 """
 
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nnpolicy.analysis import figures
+from nnpolicy.analysis import report_figures
 from nnpolicy.analysis.beyond_records import Beyond, beyond
 from nnpolicy.analysis.records import (
     FIG3_LABELS,
@@ -33,7 +33,7 @@ from nnpolicy.analysis.stats import FINAL_ITERATIONS, FLAT_GAIN, FLAT_WINDOW
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import provenance
 from nnpolicy.experiments.backends import is_done, read_plan
-from nnpolicy.experiments.suite import STICKY_LEVELS, RunRequest
+from nnpolicy.experiments.paper_runs import STICKY_LEVELS, RunRequest
 from nnpolicy.validation import Field, check_fields
 
 SWEEP_FIELDS = {
@@ -273,7 +273,7 @@ def frames_section(strips: list[Path]) -> str:
 
 
 def _strip_task(path: Path) -> str:
-    return path.stem.removeprefix(figures.FRAMES_PREFIX)
+    return path.stem.removeprefix(report_figures.FRAMES_PREFIX)
 
 
 def write(
@@ -299,24 +299,24 @@ def write(
     gathered = gather(sweep)
     sections = []
     if gathered.fig2 is not None:
-        image = figures.draw_fig2(gathered.fig2, folder)
+        image = report_figures.draw_fig2(gathered.fig2, folder)
         sections.append(fig2_section(gathered.fig2, f"figures/{image.name}"))
     if gathered.fig3 is not None and gathered.fig3.norms:
-        image = figures.draw_fig3(gathered.fig3, folder)
+        image = report_figures.draw_fig3(gathered.fig3, folder)
         sections.append(fig3_section(gathered.fig3, f"figures/{image.name}"))
     if gathered.fig4 is not None:
-        image = figures.draw_fig4(gathered.fig4, folder)
+        image = report_figures.draw_fig4(gathered.fig4, folder)
         sections.append(fig4_section(gathered.fig4, f"figures/{image.name}"))
     if gathered.table1 is not None:
         sections.append(table1_section(gathered.table1))
     past = beyond(sweep)
     if past is not None:
-        image = figures.draw_beyond(past, folder)
+        image = report_figures.draw_beyond(past, folder)
         sections.append(beyond_section(past, f"figures/{image.name}"))
     if frames:
-        strips = figures.draw_frame_strips(sweep, best_final_policies(sweep), folder)
+        strips = report_figures.draw_frame_strips(sweep, best_final_policies(sweep), folder)
     else:
-        strips = list(folder.glob(f"{figures.FRAMES_PREFIX}*.png"))
+        strips = list(folder.glob(f"{report_figures.FRAMES_PREFIX}*.png"))
     if strips:
         sections.append(frames_section(strips))
     (root / "summary.json").write_text(

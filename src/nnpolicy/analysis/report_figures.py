@@ -16,7 +16,7 @@ from matplotlib.ticker import MaxNLocator
 
 from nnpolicy.analysis.beyond_records import Beyond
 from nnpolicy.analysis.records import FIG3_LABELS, Fig2, Fig3, Fig4, Sweep
-from nnpolicy.experiments.suite import RunRequest
+from nnpolicy.experiments.paper_runs import RunRequest
 
 DPI = 110
 FIG2_FILE = "fig2_success.png"

@@ -21,7 +21,7 @@ def add_parser(sub: Subparsers) -> None:
 
 def cmd_plot(args: argparse.Namespace) -> None:
     """Plot evaluation success against iterations."""
-    from nnpolicy.analysis.plots import plot_success
+    from nnpolicy.analysis.run_curves import plot_success
 
     out = plot_success([Path(run) for run in args.runs], Path(args.out), args.title)
     console.print(f"wrote {out}")

@@ -11,7 +11,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from nnpolicy.cli.common import Help, Subparsers, command_line, console, list_flag
 
 PAPER = ("fig2", "fig3", "fig4", "table1")
-"""The paper's experiments (``nnpolicy.experiments.suite.PAPER_EXPERIMENTS``)."""
+"""The paper's experiments (``nnpolicy.experiments.paper_runs.PAPER_EXPERIMENTS``)."""
 
 
 def add_parser(sub: Subparsers) -> None:
@@ -70,7 +70,7 @@ def add_parser(sub: Subparsers) -> None:
 
 def cmd_reproduce(args: argparse.Namespace) -> None:
     """Run the paper's experiments and write the report."""
-    from nnpolicy.experiments.suite import scale_from_json
+    from nnpolicy.experiments.paper_runs import scale_from_json
     from nnpolicy.reproduction import reproduce
 
     state = {"done": 0, "runs": 0}

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.experiments.suite import RunRequest
+from nnpolicy.experiments.paper_runs import RunRequest
 from nnpolicy.policies import NNConfig
 
 

@@ -16,6 +16,7 @@ from typing import Any, TypeVar
 
 from nnpolicy import threads
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.paper_runs import RunRequest
 from nnpolicy.experiments.parametric import read_result, train_ppo
 from nnpolicy.experiments.run_folder import (
     CHECKPOINT,
@@ -26,7 +27,6 @@ from nnpolicy.experiments.run_folder import (
     open_run,
     read_metrics,
 )
-from nnpolicy.experiments.suite import RunRequest
 from nnpolicy.files import remove, write_json_atomic, write_text_atomic
 from nnpolicy.index import make_index
 from nnpolicy.policies import NNConfig, NNPolicy

@@ -23,13 +23,7 @@ from nnpolicy.experiments.backends import (
     run_requests,
     write_plan,
 )
-from nnpolicy.experiments.run_folder import (
-    METRICS_JSONL,
-    check_out,
-    read_metrics,
-    write_metrics,
-)
-from nnpolicy.experiments.suite import (
+from nnpolicy.experiments.paper_runs import (
     EXPERIMENTS,
     FULL,
     PAPER_EXPERIMENTS,
@@ -38,6 +32,12 @@ from nnpolicy.experiments.suite import (
     Scale,
     check_experiments,
     paper_suite,
+)
+from nnpolicy.experiments.run_folder import (
+    METRICS_JSONL,
+    check_out,
+    read_metrics,
+    write_metrics,
 )
 from nnpolicy.experiments.thresholds import RETURNS_FILE, with_measured_thresholds
 from nnpolicy.files import locked, write_json_atomic

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.experiments.suite import Scale
+from nnpolicy.experiments.paper_runs import Scale
 from nnpolicy.files import write_json_atomic
 
 RETURNS_FILE = "exploration_returns.json"

@@ -1,11 +1,11 @@
 """What one call of ``nnpolicy probe`` does, and the rebuild of any probe folder's pages.
 
 ``probe_or_export`` chooses among probing one task, probing a suite, and exporting either
-(``nnpolicy.probe.run.export_probe``, ``nnpolicy.probe.suite.export_suite``), and refuses the
-settings that do not go together. ``rebuild_probe`` redraws what a probe folder or a suite's
-folder holds from its files alone, telling the two apart by those files: a probe folder has a
-``probe.json``, a suite's folder a probed folder for every task of one of ``SUITES``.
-Both return a ``Probed``: the page written and one verdict line per task.
+(``nnpolicy.probe.run.export_probe``, ``nnpolicy.probe.benchmark_suites.export_suite``), and
+refuses the settings that do not go together. ``rebuild_probe`` redraws what a probe folder or
+a suite's folder holds from its files alone, telling the two apart by those files: a probe
+folder has a ``probe.json``, a suite's folder a probed folder for every task of one of
+``SUITES``. Both return a ``Probed``: the page written and one verdict line per task.
 """
 
 from __future__ import annotations
@@ -17,9 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.probe.card import verdict_line, write_card
-from nnpolicy.probe.run import PROBE_FILE, Job, export_probe, probe
-from nnpolicy.probe.suite import (
+from nnpolicy.probe.benchmark_suites import (
     SUITES,
     SuiteTask,
     export_suite,
@@ -27,6 +25,8 @@ from nnpolicy.probe.suite import (
     suite_tasks,
     write_suite,
 )
+from nnpolicy.probe.card import verdict_line, write_card
+from nnpolicy.probe.run import PROBE_FILE, Job, export_probe, probe
 
 
 @dataclass(frozen=True)

@@ -332,8 +332,8 @@ def is_done(settings: ProbeSettings, job: Job, folder: Path) -> bool:
 
 
 def request(settings: ProbeSettings, job: Job) -> Any:
-    """The sweep request (``nnpolicy.experiments.suite.RunRequest``) of an NN or PPO job."""
-    from nnpolicy.experiments.suite import RunRequest
+    """The sweep request (``nnpolicy.experiments.paper_runs.RunRequest``) of an NN or PPO job."""
+    from nnpolicy.experiments.paper_runs import RunRequest
 
     return RunRequest(
         name=job.name,
