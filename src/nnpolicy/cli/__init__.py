@@ -16,6 +16,7 @@ from nnpolicy.cli import (
     envs,
     evaluate,
     explore,
+    export_dataset,
     plot,
     probe,
     report,
@@ -28,7 +29,20 @@ from nnpolicy.errors import NNPolicyError
 
 __all__ = ["build_parser", "main"]
 
-COMMANDS = (envs, train, evaluate, plot, reproduce, report, video, diagnose, ablate, probe, explore)
+COMMANDS = (
+    envs,
+    train,
+    evaluate,
+    plot,
+    reproduce,
+    report,
+    video,
+    diagnose,
+    ablate,
+    probe,
+    explore,
+    export_dataset,
+)
 """The commands' modules, in the order ``nnpolicy --help`` lists them."""
 
 DESCRIPTION = """\
@@ -46,6 +60,7 @@ examples:
   nnpolicy evaluate runs/r1 --sticky 0,0.05,0.25,0.5
   nnpolicy reproduce --out runs/paper --quick
   nnpolicy report runs/paper
+  nnpolicy export-dataset runs/r1 --id nnpolicy/reacher-nn1-v0
 
 Every error is one line on stderr, with exit code 2. `nnpolicy COMMAND --help` lists a
 command's flags with their defaults; a list flag takes its values comma-separated.

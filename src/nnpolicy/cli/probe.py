@@ -115,6 +115,13 @@ def add_parser(sub: Subparsers) -> None:
         help="copy the finished probe's plain results (no checkpoints) here, with its card "
         "(with --suite: every task's, and the table), for committing; running nothing",
     )
+    methods.add_argument(
+        "--tensorboard",
+        default=None,
+        metavar="DIR",
+        help="when the probe ends, log every NN run's metrics as TensorBoard scalars, one "
+        "sub-folder of DIR per run at its path under --out (nnpolicy[tensorboard])",
+    )
     probe.set_defaults(func=cmd_probe)
 
 
@@ -123,6 +130,11 @@ def cmd_probe(args: argparse.Namespace) -> None:
     from nnpolicy.probe.modes import probe_or_export
 
     out = folder(args.out, "--out")
+    logs = None if args.tensorboard is None else folder(args.tensorboard, "--tensorboard")
+    if logs is not None:
+        from nnpolicy.tensorboard import require
+
+        require()  # the extra, before any work
     with contextlib.ExitStack() as stack:
         bar = LateBar(stack, "parts", f"probe {args.env}" if args.env else "probe")
         done = probe_or_export(
@@ -148,3 +160,8 @@ def cmd_probe(args: argparse.Namespace) -> None:
     for line in done.verdicts:
         console.print(escape(line), highlight=False)
     console.print(f"{done.page}: {escape(str(done.path))}", highlight=False)
+    if logs is not None:
+        from nnpolicy.experiments.tensorboard_logs import log_runs
+
+        written = log_runs(out, logs)
+        console.print(f"TensorBoard: {len(written)} runs in {escape(str(logs))}", highlight=False)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-from nnpolicy.cli.common import Help, Subparsers, command_line, console, list_flag
+from nnpolicy.cli.common import Help, Subparsers, command_line, console, folder, list_flag
 
 PAPER = ("fig2", "fig3", "fig4", "table1")
 """The paper's experiments (``nnpolicy.experiments.paper_runs.PAPER_EXPERIMENTS``)."""
@@ -65,6 +65,13 @@ def add_parser(sub: Subparsers) -> None:
         help="a local process pool, or Ray (nnpolicy[ray])",
     )
     how.add_argument("--ray-address", default=None, help="join this Ray cluster")
+    how.add_argument(
+        "--tensorboard",
+        default=None,
+        metavar="DIR",
+        help="when the sweep ends, log every NN run's metrics as TensorBoard scalars, one "
+        "sub-folder of DIR per run at its path under --out (nnpolicy[tensorboard])",
+    )
     reproduce.set_defaults(func=cmd_reproduce)
 
 
@@ -73,6 +80,11 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
     from nnpolicy.experiments.paper_runs import scale_from_json
     from nnpolicy.reproduction import reproduce
 
+    logs = None if args.tensorboard is None else folder(args.tensorboard, "--tensorboard")
+    if logs is not None:
+        from nnpolicy.tensorboard import require
+
+        require()  # the extra, before any work
     state = {"done": 0, "runs": 0}
     running: set[str] = set()
     started = time.perf_counter()
@@ -124,3 +136,8 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
             on_done=on_done,
         )
     console.print(f"report: {report} ({time.perf_counter() - started:.0f} s)")
+    if logs is not None:
+        from nnpolicy.experiments.tensorboard_logs import log_runs
+
+        written = log_runs(Path(args.out), logs)
+        console.print(f"TensorBoard: {len(written)} runs in {logs}")

@@ -7,12 +7,17 @@ and rule in the field's metadata; ``--help`` groups the flags as the config grou
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 from nnpolicy.cli.common import Help as _Help
 from nnpolicy.cli.common import console, counting_progress
 from nnpolicy.cli.common import env_kwargs as _env_kwargs
 from nnpolicy.cli.common import folder as _folder
+from nnpolicy.errors import NNPolicyError
+
+if TYPE_CHECKING:
+    from nnpolicy.policies import NNConfig, NNPolicy
 
 METRICS_SHOWN = (
     ("iteration", "iter", "{:.0f}"),
@@ -32,14 +37,26 @@ def cmd_train(args: argparse.Namespace) -> None:
     from nnpolicy.policies import NNConfig
 
     folder = _folder(args.out, "--out")
+    if args.tensorboard is not None:
+        from nnpolicy.tensorboard import require
+
+        require()  # the extra, before any work
     given = {name: getattr(args, name) for name in args.defaults if hasattr(args, name)}
     values = {**args.defaults, **given}
     config = NNConfig().with_options(**{name: values[name] for name in NNConfig.option_names()})
-    spec = RunSpec(
-        args.env, values["policy"], config, values["iterations"], _env_kwargs(values["env_kwargs"])
-    )
-    explicit = {"env_id", *given} - {"iterations"}  # --env is required, so always explicit
-    with open_run(folder, spec, resume=args.resume, force=args.force, explicit=explicit) as run:
+    env_kwargs = _env_kwargs(values["env_kwargs"])
+    prepare = None
+    if args.dataset is not None:
+        env_id, env_kwargs, config, prepare = _from_dataset(args, config, env_kwargs, given)
+    elif args.env is None:
+        raise NNPolicyError("train needs --env (or --dataset, whose environment it takes)")
+    else:
+        env_id = args.env
+    spec = RunSpec(env_id, values["policy"], config, values["iterations"], env_kwargs)
+    explicit = {"env_id", *given} - {"iterations"}  # --env (or --dataset) is always given
+    with open_run(
+        folder, spec, resume=args.resume, force=args.force, explicit=explicit, prepare=prepare
+    ) as run:
         spec, policy = run.spec, run.policy
         remaining = max(0, spec.iterations - policy.iterations_done)
         per_iteration = spec.config.train_episodes + spec.config.eval_episodes
@@ -68,11 +85,60 @@ def cmd_train(args: argparse.Namespace) -> None:
                 run,
                 on_iteration=on_iteration,
                 on_episodes=lambda count: progress.advance(bar, count),
+                tensorboard_log=args.tensorboard,
             )
     console.print(
         f"done: {policy.iterations_done} iterations, buffer {policy.buffer_units()} "
         f"({policy.buffer.episodes} episodes); files in {folder}"
     )
+
+
+def _from_dataset(
+    args: argparse.Namespace, config: NNConfig, env_kwargs: dict[str, Any], given: dict[str, Any]
+) -> tuple[str, dict[str, Any], NNConfig, Callable[[NNPolicy], None]]:
+    """The env, config and buffer of a new run built from the Minari dataset ``--dataset``.
+
+    A dataset nnpolicy exported records its policy's success rule and threshold; they are the
+    run's unless --success or --threshold is given.
+    """
+    from nnpolicy.policies.datasets import (
+        dataset_environment,
+        fill_from_dataset,
+        read_dataset,
+        recorded_rule,
+    )
+
+    if args.resume:
+        raise NNPolicyError(
+            "--dataset builds a new run from a dataset; --resume continues a run with its own "
+            "buffer: leave one out"
+        )
+    data = read_dataset(args.dataset, datasets_path=args.datasets)
+    recorded = {name: v for name, v in recorded_rule(data).items() if name not in given}
+    if recorded:
+        config = config.with_options(**recorded)
+    env_id, kwargs, config = dataset_environment(data, config)
+    if args.env is not None and args.env != env_id:
+        raise NNPolicyError(
+            f"--env {args.env} is not the environment of Minari dataset {args.dataset!r} "
+            f"({env_id}); leave --env out"
+        )
+    if env_kwargs and env_kwargs != kwargs:
+        raise NNPolicyError(
+            f"--env-kwargs differ from those of Minari dataset {args.dataset!r} ({kwargs}); "
+            "leave --env-kwargs out"
+        )
+    imported: dict[str, int] = {}
+
+    def prepare(policy: NNPolicy) -> None:
+        imported["episodes"] = fill_from_dataset(policy, data, take_all=args.all_episodes)
+        console.print(
+            f"{imported['episodes']} of {len(data.rewards)} episodes of Minari dataset "
+            f"{args.dataset} stored"
+            + (" (all of them taken)" if args.all_episodes else " (the admission rule's)")
+        )
+
+    return env_id, kwargs, config, prepare
 
 
 def _flag(
@@ -111,9 +177,9 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
     defaults: dict[str, Any] = {}
     train.add_argument(
         "--env",
-        required=True,
-        help="Gymnasium id of the task (required), e.g. nnpolicy/SparseReacher-v0 (any id with "
-        "a Box action space)",
+        default=None,
+        help="Gymnasium id of the task (required unless --dataset gives it), e.g. "
+        "nnpolicy/SparseReacher-v0 (any id with a Box action space)",
     )
     train.add_argument(
         "--out", required=True, help="Run folder to create, or to continue (required)"
@@ -171,6 +237,34 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
     )
     train.add_argument(
         "--force", action="store_true", help="Replace the run that --out holds, from scratch"
+    )
+    logs = train.add_argument_group("logs and datasets")
+    logs.add_argument(
+        "--tensorboard",
+        default=None,
+        metavar="DIR",
+        help="Log each iteration's metrics as TensorBoard scalars in DIR, step = the iteration "
+        "(nnpolicy[tensorboard])",
+    )
+    logs.add_argument(
+        "--dataset",
+        default=None,
+        metavar="ID",
+        help="Start a new run from a local Minari dataset: its environment (recovered from its "
+        "spec) and its episodes that the admission rule admits; --iterations 0 builds the "
+        "policy and trains nothing (nnpolicy[minari])",
+    )
+    logs.add_argument(
+        "--all-episodes",
+        action="store_true",
+        help="With --dataset, store every episode of the dataset, not only the admitted ones",
+    )
+    logs.add_argument(
+        "--datasets",
+        default=None,
+        metavar="DIR",
+        help="The folder of local Minari datasets (default: $MINARI_DATASETS_PATH, else "
+        "~/.minari/datasets)",
     )
     train.set_defaults(func=cmd_train, defaults=defaults)
 

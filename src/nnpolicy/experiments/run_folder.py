@@ -286,6 +286,7 @@ def open_run(
     resume: bool,
     force: bool,
     explicit: Collection[str] = (),
+    prepare: Callable[[NNPolicy], None] | None = None,
 ) -> Run:
     """Create a new run in ``folder`` or reopen the one there, locked until ``close``.
 
@@ -294,6 +295,8 @@ def open_run(
     a run folder can be replaced). ``explicit`` names the settings the caller chose on purpose
     (``env_id``, ``policy``, ``env_kwargs`` or fields of ``NNConfig``): resuming a run whose
     stored value of one of them differs from ``spec``'s is refused, not silently overridden.
+    ``prepare`` is given a new run's policy before its first checkpoint (a buffer filled from a
+    dataset); a run resumed keeps its own.
     """
     check_out(folder)
     if resume and (folder / CONFIG_FILE).is_file():
@@ -311,7 +314,7 @@ def open_run(
             f"--force replaces only a run folder made by nnpolicy, and {folder} is not one "
             f"(it has no valid {CONFIG_FILE}); remove its files yourself or choose another"
         )
-    return _create(folder, spec, replace_existing=occupied)
+    return _create(folder, spec, replace_existing=occupied, prepare=prepare)
 
 
 def _conflicts(stored: RunSpec, asked: RunSpec, explicit: Collection[str]) -> list[str]:
@@ -379,8 +382,16 @@ def _clean_leftovers(folder: Path) -> None:
                 shutil.rmtree(leftover, ignore_errors=True)
 
 
-def _create(folder: Path, spec: RunSpec, *, replace_existing: bool) -> Run:
+def _create(
+    folder: Path,
+    spec: RunSpec,
+    *,
+    replace_existing: bool,
+    prepare: Callable[[NNPolicy], None] | None = None,
+) -> Run:
     policy = POLICY_CLASSES[spec.policy](spec.env_id, spec.config, env_kwargs=spec.env_kwargs)
+    if prepare is not None:
+        prepare(policy)  # before anything is written: a refusal leaves the folder as it was
     if folder.is_symlink():
         folder = folder.resolve()  # the folder is built beside the link's target, not the link
     old_lock = FolderLock(folder).acquire() if replace_existing else None
@@ -427,8 +438,13 @@ def continue_training(
     *,
     on_iteration: Callable[[dict[str, float]], None] | None = None,
     on_episodes: Callable[[int], None] | None = None,
+    tensorboard_log: str | Path | None = None,
 ) -> NNPolicy:
-    """Run an open run's remaining iterations, saving metrics and checkpoint after each."""
+    """Run an open run's remaining iterations, saving metrics and checkpoint after each.
+
+    ``tensorboard_log``: a folder that each iteration's metrics are logged in as TensorBoard
+    scalars (step = the iteration) once its checkpoint is written (``nnpolicy[tensorboard]``).
+    """
 
     def record(metrics: dict[str, float]) -> None:
         run.record(metrics)
@@ -439,6 +455,7 @@ def continue_training(
         max(0, run.spec.iterations - run.policy.iterations_done),
         callback=record,
         on_episodes=on_episodes,
+        tensorboard_log=tensorboard_log,
     )
     return run.policy
 
@@ -451,10 +468,19 @@ def train(
     force: bool = False,
     on_iteration: Callable[[dict[str, float]], None] | None = None,
     on_episodes: Callable[[int], None] | None = None,
+    tensorboard_log: str | Path | None = None,
 ) -> NNPolicy:
-    """Train the run in ``folder`` up to ``spec.iterations``, checkpointing every iteration."""
+    """Train the run in ``folder`` up to ``spec.iterations``, checkpointing every iteration.
+
+    ``tensorboard_log``: as ``continue_training``'s.
+    """
     with open_run(folder, spec, resume=resume, force=force) as run:
-        return continue_training(run, on_iteration=on_iteration, on_episodes=on_episodes)
+        return continue_training(
+            run,
+            on_iteration=on_iteration,
+            on_episodes=on_episodes,
+            tensorboard_log=tensorboard_log,
+        )
 
 
 def append_evaluations(folder: Path, records: list[dict[str, Any]]) -> None:

@@ -189,6 +189,7 @@ class NNPolicy(ABC):
     # ----- the protocol (nnpolicy.policies.protocol), as methods ---------------------------
     run_episodes = protocol.run_episodes
     """Episodes of one phase of the protocol, in batches (see ``protocol.run_episodes``)."""
+
     def learn(
         self,
         iterations: int,
