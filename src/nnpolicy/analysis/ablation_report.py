@@ -21,6 +21,7 @@ from nnpolicy.analysis.stats import (
     curve_band,
     final_value,
     flatness,
+    interval_text,
     is_flat,
     mean_ci,
 )
@@ -35,13 +36,11 @@ STUDY_FILE = "study.json"
 
 
 def _interval(values: list[float]) -> str:
-    mean, low, high = mean_ci(values)
-    return f"{mean:.3f} [{low:.3f}, {high:.3f}]"
+    return interval_text(*mean_ci(values), 3)
 
 
 def _signed_interval(values: list[float]) -> str:
-    mean, low, high = mean_ci(values)
-    return f"{mean:+.3f} [{low:+.3f}, {high:+.3f}]"
+    return interval_text(*mean_ci(values), 3, signed=True)
 
 
 def write_study_report(out: Path, study: Study, command: str) -> Path:
@@ -134,7 +133,7 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
                 gain_text, flat = "—", "—"
             else:
                 mean, low, high = mean_ci(gains)
-                gain_text = f"{mean:+.3f} [{low:+.3f}, {high:+.3f}]"
+                gain_text = interval_text(mean, low, high, 3, signed=True)
                 flat = "yes" if is_flat(mean, low, high) else "no"
             best = [float(max(curve[:length])) for curve in runs]
             lines.append(

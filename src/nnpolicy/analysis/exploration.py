@@ -11,6 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from nnpolicy.analysis.stats import interval_text
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.files import write_json_atomic, write_text_atomic
 
@@ -63,7 +64,7 @@ def markdown(table: dict[str, Any], command: str) -> str:
         header,
         "|---|" + "---|" * len(tasks),
     ]
-    lines += _kind_rows(table, lambda c: f"{c['rate']:.3f} [{c['low']:.3f}, {c['high']:.3f}]")
+    lines += _kind_rows(table, lambda c: interval_text(c["rate"], c["low"], c["high"], 3))
     lines += [
         "",
         "Mean episode length (steps; an episode ends early on leaving Cart Pole's track, on "

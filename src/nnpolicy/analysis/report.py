@@ -29,7 +29,7 @@ from nnpolicy.analysis.records import (
     run_clocks,
     task_order,
 )
-from nnpolicy.analysis.stats import FINAL_ITERATIONS, FLAT_GAIN, FLAT_WINDOW
+from nnpolicy.analysis.stats import FINAL_ITERATIONS, FLAT_GAIN, FLAT_WINDOW, interval_text
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import provenance
 from nnpolicy.experiments.backends import is_done, read_plan
@@ -51,12 +51,11 @@ def _fmt(value: float | None, digits: int = 2) -> str:
 
 
 def _interval(record: Record, digits: int = 2) -> str:
-    low, high = _fmt(record.ci_low, digits), _fmt(record.ci_high, digits)
-    return f"{_fmt(record.mean, digits)} [{low}, {high}]"
+    return interval_text(record.mean, record.ci_low, record.ci_high, digits)
 
 
 def _signed_interval(record: Record, digits: int = 3) -> str:
-    return f"{record.mean:+.{digits}f} [{record.ci_low:+.{digits}f}, {record.ci_high:+.{digits}f}]"
+    return interval_text(record.mean, record.ci_low, record.ci_high, digits, signed=True)
 
 
 def _diff(record: Record, digits: int = 2) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -107,3 +108,20 @@ def curve_band(
     stats = [mean_ci(matrix[:, i], confidence) for i in range(length)]
     mean, low, high = (np.array(column) for column in zip(*stats, strict=True))
     return mean, low, high
+
+
+def interval_text(
+    mean: float | None, low: float | None, high: float | None, digits: int = 2, signed: bool = False
+) -> str:
+    """How every page writes a value with its interval: ``0.58 [0.48, 0.67]``.
+
+    ``signed`` writes a sign on each number (a difference: ``+0.120 [+0.050, +0.190]``); a
+    number that is None or NaN is written ``-``.
+    """
+
+    def number(value: float | None) -> str:
+        if value is None or math.isnan(value):
+            return "-"
+        return f"{value:{'+' if signed else ''}.{digits}f}"
+
+    return f"{number(mean)} [{number(low)}, {number(high)}]"

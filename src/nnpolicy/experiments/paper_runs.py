@@ -23,6 +23,8 @@ EXPERIMENTS = ("fig2", "fig3", "fig4", "table1", "beyond")
 PAPER_EXPERIMENTS = EXPERIMENTS[:4]
 """What ``nnpolicy reproduce`` runs unless ``--only`` names others: the paper's own."""
 STICKY_LEVELS = (0.0, 0.05, 0.25, 0.5)
+"""The sticky-action probabilities final policies are evaluated at (0 for reference): Table 1's,
+and every probe's."""
 FIG2_TASKS = tuple(task.name for task in TASKS if task.paper_task)
 """The paper's five sparse tasks, in the order the registry (and every report) lists them."""
 GRAPH_SEARCH_TASKS = ("SparseHalfCheetah",)

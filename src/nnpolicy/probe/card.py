@@ -50,9 +50,11 @@ from nnpolicy.analysis.stats import (
     first_iteration_reaching,
     mean_ci,
 )
+from nnpolicy.analysis.stats import interval_text as stats_interval_text
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.paper_runs import STICKY_LEVELS
 from nnpolicy.files import write_json_atomic, write_text_atomic
-from nnpolicy.probe.run import RANDOM_FILE, STICKY_LEVELS, Job, ProbeSettings, read_settings
+from nnpolicy.probe.run import RANDOM_FILE, Job, ProbeSettings, read_settings
 
 CARD_FORMAT = "nnpolicy-probe-card"
 SOLVED = 0.5
@@ -333,8 +335,7 @@ def interval_text(value: dict[str, float] | None, digits: int = 2) -> str:
     """A mean with its 95% interval, ``0.91 [0.90, 0.93]``; ``-`` for none."""
     if value is None:
         return "-"
-    mean, low, high = value["mean"], value["low"], value["high"]
-    return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+    return stats_interval_text(value["mean"], value["low"], value["high"], digits)
 
 
 def _when(part: dict[str, Any]) -> str:

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.paper_runs import STICKY_LEVELS
 from nnpolicy.files import LOCK_FILE, locked, write_json_atomic
 from nnpolicy.policies.config import NNConfig
 from nnpolicy.policies.options import SUCCESS_SIGNALS
@@ -34,8 +35,6 @@ from nnpolicy.validation import BIG, POSITIVE, Field, check_fields, check_value
 PROBE_FILE = "probe.json"
 PROBE_FORMAT = "nnpolicy-probe"
 RANDOM_FILE = "random.json"
-STICKY_LEVELS = (0.0, 0.05, 0.25, 0.5)
-"""The sticky-action probabilities the final NN policies are evaluated at (0 for reference)."""
 KINDS = ("random", "nn1", "nn2", "ppo")
 
 
