@@ -22,6 +22,7 @@ nav:
   - Policies: policies.md
   - Command line: cli.md
   - Run folders: run-folders.md
+  - Datasets (Minari): datasets.md
   - Probing a task: probe.md
   - Reproducing the paper: reproducing.md
   - Results: results.md

@@ -10,7 +10,9 @@ checksums checked) without TensorBoard itself.
 from __future__ import annotations
 
 import math
+import os
 import struct
+import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -52,7 +54,12 @@ class ScalarLog:
                 raise NNPolicyError(f"{parent} is a file, so {logdir} cannot hold TensorBoard logs")
         writer_class = _tensorboardx().SummaryWriter
         self.logdir.mkdir(parents=True, exist_ok=True)
-        self._writer = writer_class(logdir=str(self.logdir), flush_secs=3600)
+        # tensorboardX names a file by the second it opened it: the suffix keeps a log opened
+        # again within the same second from replacing the earlier file
+        suffix = f".{time.time_ns()}.{os.getpid()}"
+        self._writer = writer_class(
+            logdir=str(self.logdir), flush_secs=3600, filename_suffix=suffix
+        )
 
     def write(self, row: Mapping[str, float]) -> None:
         """One scalar per column of ``row``, at step ``row["iteration"]``, flushed."""

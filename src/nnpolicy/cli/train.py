@@ -49,7 +49,10 @@ def cmd_train(args: argparse.Namespace) -> None:
     if args.dataset is not None:
         env_id, env_kwargs, config, prepare = _from_dataset(args, config, env_kwargs, given)
     elif args.env is None:
-        raise NNPolicyError("train needs --env (or --dataset, whose environment it takes)")
+        raise NNPolicyError(
+            "nnpolicy train: the following arguments are required: --env (or --dataset, "
+            "whose environment it takes)"
+        )
     else:
         env_id = args.env
     spec = RunSpec(env_id, values["policy"], config, values["iterations"], env_kwargs)

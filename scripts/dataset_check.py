@@ -1,0 +1,115 @@
+"""Minari datasets out and in, measured: the figures of docs/datasets.md.
+
+1. A paper run of each policy on Sparse Reacher (seed 0, a few iterations; NN-2 with the
+   default index and with exact search) is exported as a Minari dataset, the policy is built
+   back from it with the run's config, and both are evaluated on the same evaluation episodes.
+2. A dataset of another origin: episodes of uniform random actions on Sparse Reacher, written
+   with Minari's own ``create_dataset_from_buffers``; NN-2 is built from it through the
+   admission rule (return >= 1) and evaluated, beside the random collector's own success rate.
+
+Usage: python scripts/dataset_check.py --out DIR [--iterations 5] [--random-episodes 2000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ENV = "nnpolicy/SparseReacher-v0"
+
+
+def main() -> None:
+    """Measure, print and write dataset_check.json."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", required=True, type=Path)
+    parser.add_argument("--iterations", type=int, default=5)
+    parser.add_argument("--random-episodes", type=int, default=2000)
+    parser.add_argument("--eval-episodes", type=int, default=100)
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=False)
+    os.environ["MINARI_DATASETS_PATH"] = str((args.out / "minari").absolute())
+    import minari
+    from minari.data_collector import EpisodeBuffer
+
+    from nnpolicy.policies import NN1, NN2, NNConfig
+    from nnpolicy.rollout.make import make_env
+
+    results: dict[str, object] = {}
+    for cls, index in ((NN1, "auto"), (NN2, "auto"), (NN2, "exact")):
+        started = time.perf_counter()
+        config = NNConfig(seed=0).with_options(index=index)
+        original = cls(ENV, config).learn(args.iterations)
+        name = f"{cls.kind}-{index}"
+        dataset_id = f"nnpolicy/reacher-{name}-v0"
+        original.export_dataset(dataset_id)
+        rebuilt = cls.from_dataset(dataset_id, config)
+        a, b = original.evaluate(args.eval_episodes), rebuilt.evaluate(args.eval_episodes)
+        results[name] = {
+            "episodes": original.buffer.episodes,
+            "original_success": a.success_rate,
+            "imported_success": b.success_rate,
+            "original_return": a.return_mean,
+            "imported_return": b.return_mean,
+            "seconds": time.perf_counter() - started,
+        }
+        print(name, results[name], flush=True)
+
+    started = time.perf_counter()
+    env = make_env(ENV)
+    rng = np.random.default_rng(0)
+    buffers, returns = [], []
+    for number in range(args.random_episodes):
+        observation, _ = env.reset(seed=10_000 + number)
+        observations, actions, rewards, ends = [observation], [], [], []
+        done = False
+        while not done:
+            action = rng.uniform(env.action_space.low, env.action_space.high)
+            observation, reward, terminated, truncated, _ = env.step(action)
+            observations.append(observation)
+            actions.append(action)
+            rewards.append(float(reward))
+            ends.append((terminated, truncated))
+            done = terminated or truncated
+        returns.append(sum(rewards))
+        buffers.append(
+            EpisodeBuffer(
+                id=number,
+                seed=10_000 + number,
+                observations=np.array(observations),
+                actions=np.array(actions),
+                rewards=np.array(rewards),
+                terminations=np.array([t for t, _ in ends]),
+                truncations=np.array([t for _, t in ends]),
+                infos={},
+            )
+        )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        minari.create_dataset_from_buffers(
+            "random/reacher-uniform-v0",
+            buffers,
+            env=env,
+            algorithm_name="uniform random actions",
+            description="uniform random actions on Sparse Reacher",
+        )
+    policy = NN2.from_dataset("random/reacher-uniform-v0", NNConfig(seed=0))
+    result = policy.evaluate(args.eval_episodes)
+    results["random"] = {
+        "episodes": args.random_episodes,
+        "collector_success": float(np.mean(np.array(returns) >= 1.0)),
+        "admitted": policy.buffer.episodes,
+        "nn2_success": result.success_rate,
+        "seconds": time.perf_counter() - started,
+    }
+    print("random", results["random"], flush=True)
+    (args.out / "dataset_check.json").write_text(json.dumps(results, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
