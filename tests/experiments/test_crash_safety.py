@@ -73,7 +73,9 @@ def outcome(folder):
     # the trained cells, seen through their answers (faiss's bytes keep a hash map's order)
     queries = np.random.default_rng(0).uniform(-2, 2, (200, policy.key_size))
     answers = policy.index.search(queries)[1] if len(policy.index) else None
-    numbers = {k: v for k, v in meta["index_state"].items() if k not in ("file", "sha256", "signature")}
+    numbers = {
+        k: v for k, v in meta["index_state"].items() if k not in ("file", "sha256", "signature")
+    }
     return rows, policy.buffer.state(), (numbers, answers), meta["iterations_done"]
 
 
