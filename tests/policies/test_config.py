@@ -71,7 +71,7 @@ def test_an_option_set_to_its_default_leaves_its_group_absent():
 
 def test_every_option_has_a_flag_help_rule_and_section():
     flags = [option.flag for option in OPTIONS]
-    assert len(flags) == len(set(flags)) == len(NNConfig().flat()) == 39
+    assert len(flags) == len(set(flags)) == len(NNConfig().flat()) == 41
     assert all(option.help and option.rule for option in OPTIONS)
     paper = [option.flag for option in OPTIONS if option.section == PAPER]
     assert paper[:3] == ["threshold", "train_episodes", "eval_episodes"] and len(paper) == 12

@@ -43,7 +43,8 @@ class PredictState:
 
     retrieval: np.ndarray
     """The policy's retrieval state (NN-1: the retrieved actions, (n, horizon, act); NN-2:
-    the state histories, (n, history, obs); NN-1 with replan_drift: the stored step each row
+    the state histories, (n, history * obs), then with guidance each row's guidance state;
+    NN-1 with replan_drift: the stored step each row
     follows next and the end of its stored episode, (n, 2) buffer rows)."""
     steps: np.ndarray
     """(n,) steps each row's episode has taken."""

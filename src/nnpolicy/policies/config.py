@@ -156,6 +156,10 @@ class NNConfig:
                 "until_success cuts an episode where its return reaches tau, so it needs "
                 "success return and threshold_rule fixed"
             )
+        if self.engine.guidance > 0 and self.nn2 is not None and self.nn2.neighbours > 1:
+            problems.append(
+                "guidance follows the one nearest history; with neighbours above 1 leave it 0"
+            )
         if nn1 is not None and nn1.replan_drift is not None:
             judged = [flag for flag in ("choose", "prune_unreliable") if _changed(nn1, flag)]
             if judged:
@@ -167,6 +171,11 @@ class NNConfig:
 
     def refusal(self, kind: str) -> str | None:
         """Why the policy ``kind`` (nn1 or nn2) cannot run this config, or None."""
+        if kind == "nn1" and self.engine.guidance > 0:
+            return (
+                "guidance applies to NN-2 only, which searches at every step; NN-1 retrieves "
+                "once an episode (leave it 0, or use --policy nn2)"
+            )
         if kind == "nn1" and self.nn2 is not None:
             return (
                 f"{', '.join(_changed_flags(self.nn2))} apply to NN-2 only; NN-1 retrieves one "

@@ -7,6 +7,7 @@ from typing import ClassVar
 import numpy as np
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.policies import guided_search
 from nnpolicy.policies.base import NNPolicy
 from nnpolicy.policies.neighbours import combined_actions
 from nnpolicy.policies.options import NN2Retrieval
@@ -88,8 +89,16 @@ class NN2(NNPolicy):
         return self.buffer.lengths
 
     def begin(self, first_observations: np.ndarray) -> np.ndarray:
-        """State histories (b, history, obs), filled with each first observation."""
-        return np.repeat(first_observations[:, None, :], self.config.history, axis=1)
+        """State histories (b, history * obs), oldest first, filled with each first observation.
+
+        With ``guidance``, each row's guidance state follows its history
+        (``policies.guided_search``).
+        """
+        histories = np.tile(first_observations, (1, self.config.history))
+        guidance = self.config.engine.guidance
+        if guidance == 0:
+            return histories
+        return np.concatenate([histories, guided_search.fresh_state(len(histories), guidance)], 1)
 
     def act(
         self, state: np.ndarray, observations: np.ndarray, step: int, rows: np.ndarray
@@ -99,10 +108,16 @@ class NN2(NNPolicy):
         With ``neighbours`` k above 1, the k nearest histories (all of them while fewer are
         stored) in one batched query, their actions combined by ``weighting``.
         """
+        width, size = self.key_size, self.observation_size
         if step > 0:
-            state[rows, :-1] = state[rows, 1:]
-            state[rows, -1] = observations
-        queries = state[rows].reshape(len(rows), -1)
+            state[rows, : width - size] = state[rows, size:width]
+            state[rows, width - size : width] = observations
+        queries = state[rows, :width]
+        if self.config.engine.guidance > 0:
+            guide = state[rows, width:]
+            tuples = guided_search.nearest(self, queries, guide)
+            state[rows, width:] = guide
+            return self.buffer.actions[tuples]
         if self.options.neighbours == 1:
             _, tuples = self.search(queries)
             return self.buffer.actions[tuples]

@@ -309,6 +309,21 @@ class Engine:
         "step every task through Gymnasium.",
         Field("str", choices=SIMULATORS),
     )
+    guidance: int = option(
+        0,
+        "NN-2: successor-guided search. 0: every step searches the index (the paper). k above "
+        "0: a step first scores the successors (the next tuple of the same stored episode) of "
+        "the previous step's k nearest histories, and takes the nearest of them when its "
+        "distance is at most (1 + guide_tolerance) times the previous step's nearest distance; "
+        "otherwise it searches the index. Not with neighbours above 1.",
+        Field("int", minimum=0, maximum=1_000),
+    )
+    guide_tolerance: float = option(
+        0.0,
+        "guidance above 0: how much further than the previous step's nearest history a "
+        "successor may lie and still be taken (0: no further).",
+        Field("float", minimum=0.0, maximum=100.0),
+    )
 
 
 SWITCH_RULES: dict[str, Field] = {

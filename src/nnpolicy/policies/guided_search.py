@@ -1,0 +1,85 @@
+"""Successor-guided search for NN-2 (``Engine.guidance``): search the index only when needed.
+
+While NN-2 acts, the next step's nearest history is usually the successor (the next tuple of
+the same stored episode) of this step's: on evaluation episodes with exact search, 97% of
+Sparse Reacher's steps and 89% of Sparse Double Pendulum's. So a guided step first scores, in
+the key space, the successors of the previous step's ``guidance`` nearest histories, and
+takes the nearest of them when its distance is at most ``1 + guide_tolerance`` times the
+previous step's nearest distance; any other row searches the index, and its ``guidance``
+nearest become the next step's candidates. The test is a bet, not a bound: how often its
+answer is the exact nearest history is measured (``benchmarks/guided_search.py``).
+
+Each row's guidance state travels in NN-2's retrieval state after its history: the candidate
+rows (as numbers, -1 for none) and the previous nearest distance, so that a state returned by
+``predict`` carries it as it carries the history.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from nnpolicy.policies.nn2 import NN2
+
+
+def fresh_state(rows: int, guidance: int) -> np.ndarray:
+    """(rows, guidance + 1): no candidates yet (-1), previous distance infinite."""
+    state = np.full((rows, guidance + 1), -1.0)
+    state[:, guidance] = np.inf
+    return state
+
+
+def successors(policy: NN2, tuples: np.ndarray) -> np.ndarray:
+    """The next tuple of the same stored episode (the tuple itself at its episode's end)."""
+    ends = np.cumsum(policy.buffer.lengths)
+    end = ends[np.searchsorted(ends, tuples, side="right")]
+    return np.where(tuples + 1 < end, tuples + 1, tuples)
+
+
+def tuple_keys(policy: NN2, tuples: np.ndarray) -> np.ndarray:
+    """(len(tuples), key) the keys of stored tuples, weighted as the index holds them."""
+    b, history = policy.buffer, policy.config.history
+    ends = np.cumsum(b.lengths)
+    episode = np.searchsorted(ends, tuples, side="right")
+    start = ends[episode] - b.lengths[episode]
+    rows = np.maximum(tuples[:, None] + np.arange(1 - history, 1)[None, :], start[:, None])
+    return policy.weighted(b.observations[rows].reshape(len(tuples), -1))
+
+
+def nearest(policy: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
+    """The stored tuple each query's action is taken from; updates ``guide`` in place.
+
+    ``queries`` (b, key) are unweighted histories, ``guide`` (b, guidance + 1) their rows'
+    guidance state.
+    """
+    k = guide.shape[1] - 1
+    weighted = policy.weighted(queries)
+    answer = np.empty(len(queries), dtype=np.int64)
+    taken = np.zeros(len(queries), dtype=bool)
+    have = np.flatnonzero(guide[:, 0] >= 0)
+    if len(have):
+        candidates = successors(policy, guide[have, :k].astype(np.int64).ravel())
+        keys = tuple_keys(policy, candidates).reshape(len(have), k, -1)
+        distances = np.sqrt(((keys - weighted[have, None, :]) ** 2).sum(axis=2))
+        candidates = candidates.reshape(len(have), k)
+        order = np.argsort(distances, axis=1, kind="stable")
+        best = np.take_along_axis(distances, order[:, :1], axis=1)[:, 0]
+        ok = best <= (1.0 + policy.config.engine.guide_tolerance) * guide[have, k]
+        rows = have[ok]
+        answer[rows] = np.take_along_axis(candidates[ok], order[ok, :1], axis=1)[:, 0]
+        guide[rows, :k] = np.take_along_axis(candidates[ok], order[ok], axis=1)
+        guide[rows, k] = best[ok]
+        taken[rows] = True
+    searched = np.flatnonzero(~taken)
+    if len(searched):
+        count = min(k, len(policy.index))
+        squared, found = policy.index.knn(weighted[searched], count)
+        answer[searched] = found[:, 0]
+        guide[searched, :k] = np.pad(found, ((0, 0), (0, k - count)), constant_values=-1)
+        guide[searched, k] = np.sqrt(np.maximum(squared[:, 0], 0.0))
+        # fewer stored than k: the missing candidates repeat the nearest
+        if count < k:
+            guide[searched, count:k] = found[:, :1]
+    return answer

@@ -1,0 +1,96 @@
+"""Successor-guided search (``Engine.guidance``): NN-2 searches the index only when needed."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.policies import NN1, NN2, NNConfig, NNPolicy, guided_search
+from nnpolicy.policies.options import Engine, NN2Retrieval
+from nnpolicy.rollout.episodes import EVALUATE
+
+REACHER = "nnpolicy/SparseReacher-v0"
+
+
+@pytest.fixture(scope="module")
+def trained():
+    return NN2(REACHER, NNConfig(seed=0, train_episodes=60, engine=Engine(index="exact"))).learn(4)
+
+
+def guided(policy, guidance=8, tolerance=0.1):
+    engine = Engine(index="exact", guidance=guidance, guide_tolerance=tolerance)
+    copy = NN2(REACHER, dataclasses.replace(policy.config, engine=engine))
+    copy.buffer = policy.buffer
+    copy.rebuild_index()
+    return copy
+
+
+def test_the_successors_are_the_next_tuples_of_the_same_episode(trained):
+    b = trained.buffer
+    ends = np.cumsum(b.lengths)
+    tuples = np.array([0, ends[0] - 1, ends[0], ends[-1] - 1])
+    assert guided_search.successors(trained, tuples).tolist() == [
+        1,
+        ends[0] - 1,
+        ends[0] + 1,
+        ends[-1] - 1,
+    ]
+    np.testing.assert_array_equal(
+        guided_search.tuple_keys(trained, np.arange(b.steps)), trained.index_keys(0)
+    )
+
+
+def test_guided_answers_are_the_exact_nearest_on_most_steps_and_skip_most_searches(trained):
+    policy = guided(trained)
+    keys, steps, exact, searched = policy.index_keys(0), 0, 0, 0
+    original, knn = guided_search.nearest, policy.index.knn
+
+    def checked(p, queries, guide):
+        nonlocal steps, exact
+        answer = original(p, queries, guide)
+        distances = ((keys[None] - p.weighted(queries)[:, None]) ** 2).sum(axis=2)
+        steps += len(queries)
+        exact += int((distances[np.arange(len(queries)), answer] <= distances.min(axis=1)).sum())
+        return answer
+
+    def counted(queries, k):
+        nonlocal searched
+        searched += len(queries)
+        return knn(queries, k)
+
+    policy.index.knn = counted
+    try:
+        guided_search.nearest = checked
+        policy.run_episodes(10, EVALUATE, 7, explore=False)
+    finally:
+        guided_search.nearest = original
+    assert exact / steps >= 0.95 and searched / steps <= 0.5
+
+
+def test_guided_runs_are_deterministic_and_resume_as_uninterrupted(tmp_path):
+    config = NNConfig(seed=1, train_episodes=30, eval_episodes=10, engine=Engine(guidance=4))
+    rows = [[], []]
+    NN2(REACHER, config).learn(3, callback=rows[0].append)
+    first = NN2(REACHER, config).learn(2)
+    first.save(tmp_path / "p")
+    NNPolicy.load(tmp_path / "p").learn(1, callback=rows[1].append)
+    strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows[0]]
+    assert strip[-1] == {k: v for k, v in rows[1][-1].items() if k != "wall_time_s"}
+
+
+def test_predict_carries_the_guidance_in_its_state(trained):
+    policy = guided(trained)
+    observation = np.zeros(policy.observation_size)
+    _, state = policy.predict(observation)
+    assert state.retrieval.shape == (1, policy.key_size + 9)
+    once, _ = policy.predict(observation, state)
+    again, _ = policy.predict(observation, state)  # the state passed in is unchanged
+    np.testing.assert_array_equal(once, again)
+
+
+def test_guidance_is_refused_where_it_means_nothing():
+    with pytest.raises(NNPolicyError, match="guidance applies to NN-2 only"):
+        NN1(REACHER, NNConfig(engine=Engine(guidance=4)))
+    with pytest.raises(NNPolicyError, match="with neighbours above 1 leave it 0"):
+        NNConfig(engine=Engine(guidance=4), nn2=NN2Retrieval(neighbours=3))
