@@ -217,14 +217,7 @@ class NNConfig:
     # ----- plain data -----------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """Plain data, for JSON: the paper's fields, then each group present."""
-        data = {}
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if "group" not in f.metadata:
-                data[f.name] = value
-            elif value is not None:
-                data[f.name] = _group_dict(value)
-        return data
+        return _group_dict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> NNConfig:
@@ -385,6 +378,7 @@ def _field_problems(instance: Any) -> Iterator[str]:
 
 
 def _group_dict(value: Any) -> dict[str, Any]:
+    """A config or group as plain data: its plain fields, and each group present, nested."""
     data = {}
     for f in dataclasses.fields(value):
         inner = getattr(value, f.name)
