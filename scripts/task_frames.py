@@ -15,9 +15,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 import nnpolicy  # noqa: F401  registers the tasks
-from nnpolicy.analysis.frames import follow_body
 from nnpolicy.envs import TASKS
 from nnpolicy.envs.mujoco_hooks import offscreen_gl
+from nnpolicy.experiments.filming import follow_body
 from nnpolicy.rollout.make import make_env
 
 STEPS = 20

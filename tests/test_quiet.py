@@ -67,6 +67,7 @@ def test_import_leaves_mujoco_gl_and_the_matplotlib_backend_alone(tmp_path):
         before = matplotlib.get_backend()
         import nnpolicy
         import nnpolicy.analysis.frames
+        import nnpolicy.experiments.filming
         import nnpolicy.analysis.run_curves
         import nnpolicy.analysis.report
         import nnpolicy.envs.mujoco_tasks

@@ -10,7 +10,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from nnpolicy.analysis.report import rebuild, write_report
+from nnpolicy.analysis import report
+from nnpolicy.analysis.report import Filmer, write_report
+from nnpolicy.experiments.filming import film_final_policies
 from nnpolicy.experiments.paper_runs import PAPER_EXPERIMENTS, RunRequest, Scale
 from nnpolicy.experiments.reproduce import export_runs, run_sweep
 
@@ -56,8 +58,21 @@ def reproduce(
         on_plan=on_plan,
         on_start=on_start,
         on_done=on_done,
-        then=lambda folder: write_report(folder, frames=frames),
+        then=lambda folder: write_report(folder, _filmer(folder) if frames else None),
     )
+
+
+def _filmer(folder: Path) -> Filmer:
+    """Films the final policies of the sweep in ``folder`` for the report's frame strips."""
+    return lambda requests: film_final_policies(folder / "runs", requests)
+
+
+def rebuild(folder: Path, frames: bool = True) -> Path:
+    """Write the report of the sweep in ``folder`` again from its files; with ``frames``, the
+    frame strips are filmed again from the runs' checkpoints (the only episodes it runs),
+    without, those already in ``figures/`` are kept.
+    """
+    return report.rebuild(folder, _filmer(folder) if frames else None)
 
 
 def export(sweep: Path, target: Path) -> Path:
@@ -66,4 +81,4 @@ def export(sweep: Path, target: Path) -> Path:
     The copy can be committed; ``nnpolicy report TARGET --no-frames`` rebuilds the same
     ``summary.json`` from it anywhere. Returns the report's path.
     """
-    return export_runs(sweep, target, then=lambda folder: write_report(folder, frames=False))
+    return export_runs(sweep, target, then=lambda folder: write_report(folder))

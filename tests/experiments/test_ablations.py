@@ -7,7 +7,6 @@ import pytest
 from nnpolicy.analysis.ablation_report import (
     export_study,
     rebuild_study,
-    write_diagnoses,
     write_study_report,
 )
 from nnpolicy.analysis.stats import flatness
@@ -15,6 +14,7 @@ from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.ablations import FULL_STUDY, Ablation, Study, run_study, study_requests
 from nnpolicy.experiments.run_folder import read_metrics
 from nnpolicy.policies import NNConfig
+from nnpolicy.watching import diagnose_study_runs
 
 
 def test_flatness_compares_the_last_window_with_the_one_before():
@@ -57,7 +57,7 @@ def test_a_small_study_end_to_end(tmp_path):
         del record["config"]["key_scale"]
     (tmp_path / "plan.json").write_text(json.dumps(plan))
     assert run_study(tmp_path, study, workers=1) == requests
-    assert [p.name for p in write_diagnoses(tmp_path, study)] == ["diagnosis_PointMass_nn1.png"]
+    assert [p.name for p in diagnose_study_runs(tmp_path, study)] == ["diagnosis_PointMass_nn1.png"]
     report = write_study_report(tmp_path, study, "nnpolicy ablate --test").read_text()
     assert "**Diagnosis** of the default run of seed 0" in report
     assert "The default ran on to iteration 4" in report

@@ -77,7 +77,7 @@ def test_the_tiny_suite_produces_every_figure_and_table(tmp_path):
     export. The report films nothing here (filming a 1,000-step Half-Cheetah episode costs
     more than the sweep): the runs it would film are checked below, and filming itself is
     checked on Table 1's sweep (test_a_sweep_on_an_exported_folder_runs_only_what_is_missing)
-    and in tests/analysis/test_frames.py."""
+    and in tests/experiments/test_filming.py."""
     pytest.importorskip("stable_baselines3")
     from nnpolicy.analysis.records import Sweep, best_final_policies
     from nnpolicy.experiments.backends import read_plan

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import json
 from collections import defaultdict
+from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -30,6 +32,9 @@ from nnpolicy.experiments.ablations import Study, study_requests
 from nnpolicy.experiments.paper_runs import RunRequest
 from nnpolicy.experiments.run_folder import read_metrics
 from nnpolicy.files import write_json_atomic, write_text_atomic
+
+if TYPE_CHECKING:
+    from nnpolicy.experiments.diagnose import Diagnosis
 
 STUDY_FILE = "study.json"
 """The command that made the study; a rebuild names it again."""
@@ -153,41 +158,31 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
     return path
 
 
-DIAGNOSIS_EPISODES = 200
-
-
 def _diagnosis_name(task: str, policy: str) -> str:
     return f"diagnosis_{task}_{policy}"
 
 
-def write_diagnoses(out: Path, study: Study) -> list[Path]:
-    """Diagnose the final policy of each default run of seed 0 (needs its checkpoint).
+def write_diagnoses(
+    out: Path, diagnosed: Iterable[tuple[RunRequest, Diagnosis, int]]
+) -> list[Path]:
+    """Write each diagnosis of a default run of seed 0 (``nnpolicy.experiments.diagnose.
+    diagnose_study`` measures them: the run's request, its diagnosis, the iterations done).
 
     Writes the summary (``diagnoses/NAME.json``) and the figure (``figures/NAME.png``) that
     ``write_study_report`` shows; a copy of the study without checkpoints keeps them as files,
-    and a run without its checkpoint (an exported one) keeps the diagnosis it has.
+    and a run without its checkpoint (an exported one) keeps the diagnosis it has. Returns the
+    figures.
     """
-    from nnpolicy.analysis.diagnostics import diagnose, write_diagnosis
-    from nnpolicy.experiments.run_folder import CHECKPOINT, has_checkpoint
-    from nnpolicy.policies import NNPolicy
+    from nnpolicy.analysis.diagnostics import write_diagnosis
 
     written = []
-    for request in study_requests(study):
-        if request.seed != 0 or not request.variant.endswith("/default"):
-            continue
-        run = out / "runs" / request.name
-        if not has_checkpoint(run):
-            continue
-        policy = NNPolicy.load(run / CHECKPOINT)
-        if len(policy.index) == 0:
-            continue  # nothing was ever stored: no retrieval to diagnose
-        diagnosis = diagnose(policy, DIAGNOSIS_EPISODES)
+    for request, diagnosis, iterations in diagnosed:
         name = _diagnosis_name(request.task, request.policy)
         _, figure = write_diagnosis(
             diagnosis,
             out / "diagnoses" / f"{name}.json",
             out / "figures" / f"{name}.png",
-            iterations=policy.iterations_done,
+            iterations=iterations,
             episodes=False,
         )
         written.append(figure)

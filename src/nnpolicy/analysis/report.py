@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,12 @@ from nnpolicy.experiments import provenance
 from nnpolicy.experiments.backends import is_done, read_plan
 from nnpolicy.experiments.paper_runs import STICKY_LEVELS, RunRequest
 from nnpolicy.validation import Field, check_fields
+
+Filmer = Callable[
+    [list[RunRequest]], Iterable[tuple[RunRequest, Sequence[np.ndarray] | None, bool]]
+]
+"""Films the final policies of the runs it is given: each run's request, the frames of its
+evaluation episode 0 (``None`` for a run without its checkpoint) and the episode's success."""
 
 SWEEP_FIELDS = {
     "command": Field("str", optional=True),
@@ -281,13 +288,15 @@ def write(
     command: str,
     scale_name: str,
     seeds: int,
-    frames: bool = True,
+    film: Filmer | None = None,
     machine: str | None = None,
     versions: str | None = None,
 ) -> Path:
     """Gather, draw and write ``report.md`` and ``summary.json`` in ``root``; returns the report.
 
-    ``frames=False`` films nothing and shows the strips already in ``figures/`` (an exported
+    ``film`` films the best final policies it is given (``nnpolicy.reproduction`` passes
+    ``nnpolicy.experiments.filming.film_final_policies``) for their frame strips; without it
+    nothing is filmed and the report shows the strips already in ``figures/`` (an exported
     sweep keeps them, not the checkpoints they were filmed from). ``machine`` and ``versions``
     name where the runs were made (``sweep.json`` records them); without them the report names
     this machine and its packages.
@@ -312,8 +321,8 @@ def write(
     if past is not None:
         image = report_figures.draw_beyond(past, folder)
         sections.append(beyond_section(past, f"figures/{image.name}"))
-    if frames:
-        strips = report_figures.draw_frame_strips(sweep, best_final_policies(sweep), folder)
+    if film is not None:
+        strips = report_figures.draw_frame_strips(film(best_final_policies(sweep)), folder)
     else:
         strips = list(folder.glob(f"{report_figures.FRAMES_PREFIX}*.png"))
     if strips:
@@ -359,8 +368,9 @@ def _time_line(seconds: dict[tuple[str, str, str], float]) -> list[str]:
     ]
 
 
-def rebuild(root: Path, frames: bool = True) -> Path:
-    """Write the report of the sweep in ``root`` again from its files, running nothing.
+def rebuild(root: Path, film: Filmer | None = None) -> Path:
+    """Write the report of the sweep in ``root`` again from its files, running nothing but
+    ``film`` (as ``write``'s, for the frame strips).
 
     Refused, leaving the folder as it is, while another command writes the sweep or when it
     holds no finished run (an empty report would replace the one there).
@@ -369,7 +379,7 @@ def rebuild(root: Path, frames: bool = True) -> Path:
 
     _finished_requests(root)  # refused before the lock, which would add a file
     with locked(root):
-        return write_report(root, frames)
+        return write_report(root, film)
 
 
 def _finished_requests(root: Path) -> list[RunRequest]:
@@ -384,7 +394,7 @@ def _finished_requests(root: Path) -> list[RunRequest]:
     return requests
 
 
-def write_report(root: Path, frames: bool = True) -> Path:
+def write_report(root: Path, film: Filmer | None = None) -> Path:
     """``rebuild`` for a caller that already holds the sweep's lock."""
     requests = _finished_requests(root)
     meta_path = root / "sweep.json"
@@ -400,7 +410,7 @@ def write_report(root: Path, frames: bool = True) -> Path:
         meta.get("command", "nnpolicy reproduce"),
         meta.get("scale", "unknown"),
         seeds,
-        frames,
+        film,
         machine=meta.get("machine"),
         versions=meta.get("versions"),
     )

@@ -7,6 +7,7 @@ Matplotlib without pyplot, so no display and no backend are needed.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from nnpolicy.analysis.beyond_records import Beyond
-from nnpolicy.analysis.records import FIG3_LABELS, Fig2, Fig3, Fig4, Sweep
+from nnpolicy.analysis.records import FIG3_LABELS, Fig2, Fig3, Fig4
 from nnpolicy.experiments.paper_runs import RunRequest
 
 DPI = 110
@@ -140,26 +141,27 @@ def draw_fig4(fig4: Fig4, folder: Path) -> Path:
     return _save(figure, folder / FIG4_FILE)
 
 
-def draw_frame_strips(sweep: Sweep, requests: list[RunRequest], folder: Path) -> list[Path]:
-    """A strip of frames of evaluation episode 0 of each run's final policy (its checkpoint)."""
-    from nnpolicy.analysis.frames import episode_frames, write_strip
-    from nnpolicy.experiments.run_folder import CHECKPOINT, has_checkpoint
-    from nnpolicy.policies import NNPolicy
+def draw_frame_strips(
+    films: Iterable[tuple[RunRequest, Sequence[np.ndarray] | None, bool]], folder: Path
+) -> list[Path]:
+    """A strip of the frames of each run's filmed episode (``nnpolicy.experiments.filming.
+    film_final_policies``: the request, the frames and the episode's success).
+
+    A run filmed without frames (an exported run has no checkpoint) keeps its strip, if the
+    export copied one, as it was.
+    """
+    from nnpolicy.analysis.frames import write_strip
 
     paths = []
-    for request in requests:
-        run = sweep.runs / request.name
+    for request, frames, success in films:
         strip = folder / f"{FRAMES_PREFIX}{request.task}.png"
-        if not has_checkpoint(run):
-            # an exported run has none: its strip, if the export copied one, stays as it was
+        if frames is None:
             if strip.is_file():
                 paths.append(strip)
             continue
-        policy = NNPolicy.load(run / CHECKPOINT)
-        frames, success = episode_frames(policy, size=160)
         paths.append(
             write_strip(
-                frames,
+                list(frames),
                 strip,
                 f"{request.task} {request.variant} seed 0, evaluation episode 0: "
                 f"{'success' if success else 'failure'}",

@@ -31,8 +31,9 @@ def add_parser(sub: Subparsers) -> None:
 
 def cmd_ablate(args: argparse.Namespace) -> None:
     """Run the ablation study and write its report."""
-    from nnpolicy.analysis.ablation_report import export_study, write_diagnoses, write_study_report
+    from nnpolicy.analysis.ablation_report import export_study, write_study_report
     from nnpolicy.experiments.ablations import STUDIES, run_study
+    from nnpolicy.watching import diagnose_study_runs
 
     study = STUDIES["quick" if args.quick else "full"]
     out = folder(args.out, "--out")
@@ -45,7 +46,7 @@ def cmd_ablate(args: argparse.Namespace) -> None:
             on_plan=lambda requests: progress.update(bar, total=len(requests)),
             on_done=lambda request: progress.advance(bar),
         )
-    write_diagnoses(out, study)
+    diagnose_study_runs(out, study)
     command = command_line(args)
     if args.export:
         console.print(f"report: {export_study(out, Path(args.export), study, command)}")

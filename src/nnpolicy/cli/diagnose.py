@@ -29,7 +29,7 @@ def add_parser(sub: Subparsers) -> None:
 
 def cmd_diagnose(args: argparse.Namespace) -> None:
     """Diagnose a run's saved policy: what retrieval gives each evaluation episode."""
-    from nnpolicy.analysis.diagnostics import diagnose_run
+    from nnpolicy.watching import diagnose_run
 
     run = folder(args.run, "the run folder")
     diagnosis, out = diagnose_run(run, args.episodes, Path(args.out) if args.out else None)

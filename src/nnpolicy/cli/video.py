@@ -25,7 +25,7 @@ def add_parser(sub: Subparsers) -> None:
 
 def cmd_video(args: argparse.Namespace) -> None:
     """Write a video of a run's final policy."""
-    from nnpolicy.analysis.frames import write_run_video
+    from nnpolicy.watching import write_run_video
 
     path, outcomes = write_run_video(
         folder(args.run, "the run folder"),

@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from nnpolicy.analysis.diagnostics import diagnose, plot_diagnosis
+from nnpolicy.analysis.diagnostics import plot_diagnosis
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.diagnose import diagnose
 from nnpolicy.policies import NN1, NN2, NNConfig
 
 POINT = "nnpolicy/PointMass-v0"

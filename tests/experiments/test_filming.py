@@ -2,7 +2,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from nnpolicy.analysis.frames import follow_body
+from nnpolicy.experiments.filming import follow_body
 
 
 def cheetah_share(frame):
