@@ -7,58 +7,36 @@ together, so that neither package imports the other's way round.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import dataclasses
 from pathlib import Path
+from typing import Any
 
 from nnpolicy.analysis import report
 from nnpolicy.analysis.report import Filmer, write_report
 from nnpolicy.experiments.filming import film_final_policies
-from nnpolicy.experiments.paper_runs import PAPER_EXPERIMENTS, RunRequest, Scale
-from nnpolicy.experiments.reproduce import export_runs, run_sweep
+from nnpolicy.experiments.reproduce import SweepOptions, export_runs, run_sweep
 
-__all__ = ["export", "rebuild", "reproduce"]
+__all__ = ["SweepOptions", "export", "rebuild", "reproduce"]
 
 
 def reproduce(
     out: Path,
+    options: SweepOptions | None = None,
     *,
-    quick: bool = False,
-    seeds: int | None = None,
-    only: tuple[str, ...] = PAPER_EXPERIMENTS,
-    workers: int = 2,
-    backend: str = "local",
-    ray_address: str | None = None,
-    command: str = "nnpolicy reproduce",
-    scale: Scale | None = None,
-    force: bool = False,
-    runs: Sequence[str] = (),
     frames: bool = True,
-    on_plan: Callable[[list[RunRequest]], None] | None = None,
-    on_start: Callable[[RunRequest], None] | None = None,
-    on_done: Callable[[RunRequest], None] | None = None,
+    **changes: Any,
 ) -> Path:
     """Run every run the chosen experiments need (skipping finished ones), then write the
     report (``report.md``, ``summary.json``, figures) in ``out``; returns the report's path.
 
-    The arguments are ``nnpolicy.experiments.reproduce.run_sweep``'s; ``frames=False`` films
-    no final policy.
+    ``options`` (``nnpolicy.experiments.reproduce.SweepOptions``, its defaults without it)
+    says what to run and how; ``changes`` are fields of it to set
+    (``reproduce(out, quick=True, workers=4)``), an unknown name refused. ``frames=False``
+    films no final policy.
     """
+    chosen = dataclasses.replace(options or SweepOptions(), **changes)
     return run_sweep(
-        out,
-        quick=quick,
-        seeds=seeds,
-        only=only,
-        workers=workers,
-        backend=backend,
-        ray_address=ray_address,
-        command=command,
-        scale=scale,
-        force=force,
-        runs=runs,
-        on_plan=on_plan,
-        on_start=on_start,
-        on_done=on_done,
-        then=lambda folder: write_report(folder, _filmer(folder) if frames else None),
+        out, chosen, then=lambda folder: write_report(folder, _filmer(folder) if frames else None)
     )
 
 

@@ -11,6 +11,7 @@ import fnmatch
 import json
 import shutil
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from nnpolicy.errors import NNPolicyError
@@ -94,34 +95,60 @@ def check_compatible(
         shutil.rmtree(folder / "runs" / name, ignore_errors=True)
 
 
+@dataclass(frozen=True)
+class SweepOptions:
+    """What a sweep runs and how: ``run_sweep``'s options, the flags of ``nnpolicy reproduce``."""
+
+    quick: bool = False
+    """The quick scale (``QUICK``) rather than the full one (``FULL``)."""
+    seeds: int | None = None
+    """Seeds per setting, in place of the scale's."""
+    only: tuple[str, ...] = PAPER_EXPERIMENTS
+    """The experiments to run (some of ``EXPERIMENTS``)."""
+    workers: int = 2
+    """Runs at a time."""
+    backend: str = "local"
+    """``local`` (a process pool) or ``ray``."""
+    ray_address: str | None = None
+    """The Ray cluster to join."""
+    command: str = "nnpolicy reproduce"
+    """The command line the sweep records (``sweep.json``) and its report names."""
+    scale: Scale | None = None
+    """A custom scale, in place of ``quick``'s choice."""
+    force: bool = False
+    """Discard the runs in the folder made with other settings, so that they are made again."""
+    runs: Sequence[str] = ()
+    """Shell patterns over run names (``fig2/SparseHalfCheetah/nn2*``): only the runs they match
+    are run; the plan and the report still cover the whole sweep, so the others are reported
+    from the files already there (missing ones as missing)."""
+    on_plan: Callable[[list[RunRequest]], None] | None = None
+    """Called with the runs to be made, once planned."""
+    on_start: Callable[[RunRequest], None] | None = None
+    """Called as each run starts."""
+    on_done: Callable[[RunRequest], None] | None = None
+    """Called as each run finishes."""
+
+
 def run_sweep(
     out: Path,
-    *,
-    quick: bool = False,
-    seeds: int | None = None,
-    only: tuple[str, ...] = PAPER_EXPERIMENTS,
-    workers: int = 2,
-    backend: str = "local",
-    ray_address: str | None = None,
-    command: str = "nnpolicy reproduce",
-    scale: Scale | None = None,
-    force: bool = False,
-    runs: Sequence[str] = (),
-    on_plan: Callable[[list[RunRequest]], None] | None = None,
-    on_start: Callable[[RunRequest], None] | None = None,
-    on_done: Callable[[RunRequest], None] | None = None,
+    options: SweepOptions = SweepOptions(),
     then: Callable[[Path], Path] | None = None,
 ) -> Path:
-    """Run every run the chosen experiments need (skipping finished ones) into ``out``.
-
-    ``runs``, shell patterns over run names (``fig2/SparseHalfCheetah/nn2*``), runs only the
-    runs they match; the plan and the report still cover the whole sweep, so the others are
-    reported from the files already in ``out`` (missing ones are reported as missing).
+    """Run every run the chosen experiments need (skipping finished ones) into ``out``, as
+    ``options`` says (``SweepOptions``).
 
     Returns ``then(out)``, called while the sweep's lock is still held so that no other
     command changes the runs in between (the report's writer, in ``nnpolicy.reproduction``),
     or ``out`` without it.
     """
+    quick, seeds, only, scale, runs = (
+        options.quick,
+        options.seeds,
+        options.only,
+        options.scale,
+        options.runs,
+    )
+    workers, backend, command = options.workers, options.backend, options.command
     chosen = scale or (QUICK if quick else FULL)
     if seeds is not None:
         if seeds < 1:
@@ -143,18 +170,18 @@ def run_sweep(
         chosen = with_measured_thresholds(out, chosen, only)
         requests = paper_suite(chosen, only)
         selected = select_runs(requests, runs)
-        check_compatible(out, requests, force, selected)
+        check_compatible(out, requests, options.force, selected)
         write_plan(requests, out / PLAN_FILE)
-        if on_plan is not None:
-            on_plan(selected)
+        if options.on_plan is not None:
+            options.on_plan(selected)
         run_requests(
             selected,
             out / "runs",
             workers=workers,
             backend=backend,
-            ray_address=ray_address,
-            on_start=on_start,
-            on_done=on_done,
+            ray_address=options.ray_address,
+            on_start=options.on_start,
+            on_done=options.on_done,
         )
         name = "custom" if scale is not None else ("quick" if quick else "full")
         write_json_atomic(
