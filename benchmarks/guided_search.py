@@ -17,6 +17,7 @@ import time
 from dataclasses import replace
 from typing import Any
 
+import faiss
 import numpy as np
 
 from nnpolicy.policies import NN2, NNConfig, guided_search
@@ -31,6 +32,8 @@ def measure(policy: NN2, guidance: int, tolerance: float, episodes: int) -> dict
     engine = replace(policy.config.engine, guidance=guidance, guide_tolerance=tolerance)
     policy.config = replace(policy.config, engine=engine)
     keys = policy.index_keys(0)
+    exact = faiss.IndexFlatL2(keys.shape[1])
+    exact.add(keys.astype(np.float32))
     counts = {"steps": 0, "exact": 0, "searched": 0}
     original = guided_search.nearest
 
@@ -43,10 +46,12 @@ def measure(policy: NN2, guidance: int, tolerance: float, episodes: int) -> dict
     def counted(policy_: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
         answer = original(policy_, queries, guide)
         weighted = policy_.weighted(queries)
-        distances = ((keys[None, :, :] - weighted[:, None, :]) ** 2).sum(axis=2)
-        best = distances.min(axis=1)
+        # the exact nearest: faiss's ten nearest in float32, then the best of them in float64
+        _, near = exact.search(weighted.astype(np.float32), 10)
+        best = ((keys[near] - weighted[:, None, :]) ** 2).sum(axis=2).min(axis=1)
+        found = ((keys[answer] - weighted) ** 2).sum(axis=1)
         counts["steps"] += len(queries)
-        counts["exact"] += int((distances[np.arange(len(queries)), answer] <= best).sum())
+        counts["exact"] += int((found <= best * (1 + 1e-12)).sum())
         return answer
 
     if guidance:
