@@ -29,8 +29,10 @@ from nnpolicy.analysis.stats import (
 )
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.ablations import Study, study_requests
+from nnpolicy.experiments.backends import SEARCH_FILE
+from nnpolicy.experiments.export import PlainFiles, export_folder
 from nnpolicy.experiments.paper_runs import RunRequest
-from nnpolicy.experiments.run_folder import read_metrics
+from nnpolicy.experiments.run_folder import CONFIG_FILE, read_metrics
 from nnpolicy.files import write_json_atomic, write_text_atomic
 
 if TYPE_CHECKING:
@@ -293,40 +295,35 @@ def _plot(
     figure.savefig(path, dpi=110)
 
 
+STUDY_FILES = PlainFiles(
+    files=("plan.json", "diagnoses/*.json", "figures/diagnosis_*.png"),
+    run_files=(CONFIG_FILE, SEARCH_FILE),
+    folders=("diagnoses", "figures"),
+    run_needs=CONFIG_FILE,
+)
+"""A study's plain results: the plan, each run's config and search (and the metrics rows its
+checkpoint vouches for), the diagnoses and their figures."""
+
+
 def export_study(out: Path, target: Path, study: Study, command: str) -> Path:
-    """Copy the study's plain results (no checkpoints) to ``target`` and write its report there.
+    """Copy the study's plain results (``STUDY_FILES``, no checkpoints) to ``target`` and write
+    its report there.
 
     What is copied is all the report is computed from: each run's ``config.json`` and the
     metrics rows its checkpoint vouches for, the plan, the diagnoses and the figures; so the
     copy can be committed and its report rebuilt anywhere with ``rebuild_study``.
     """
-    import shutil
-
-    from nnpolicy.experiments.backends import SEARCH_FILE
     from nnpolicy.experiments.reproduce import check_sweep_out
-    from nnpolicy.experiments.run_folder import CONFIG_FILE, write_metrics
-    from nnpolicy.files import locked
 
-    if target.resolve() == out.resolve():
-        raise NNPolicyError("--export must name another folder than the study")
-    check_sweep_out(target)
-    target.mkdir(parents=True, exist_ok=True)
-    with locked(target):
-        shutil.copy2(out / "plan.json", target / "plan.json")
-        for request in study_requests(study):
-            source, copy = out / "runs" / request.name, target / "runs" / request.name
-            if not (source / CONFIG_FILE).is_file():
-                continue
-            copy.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(source / CONFIG_FILE, copy / CONFIG_FILE)
-            write_metrics(copy, read_metrics(source))
-            if (source / SEARCH_FILE).is_file():
-                shutil.copy2(source / SEARCH_FILE, copy / SEARCH_FILE)
-        for folder, pattern in (("diagnoses", "*.json"), ("figures", "diagnosis_*.png")):
-            (target / folder).mkdir(parents=True, exist_ok=True)
-            for path in (out / folder).glob(pattern):
-                shutil.copy2(path, target / folder / path.name)
-        return write_study_report(target, study, command)
+    return export_folder(
+        out,
+        target,
+        STUDY_FILES,
+        lambda folder: write_study_report(folder, study, command),
+        runs=[f"runs/{request.name}" for request in study_requests(study)],
+        what="the study",
+        check=lambda: check_sweep_out(target),
+    )
 
 
 def rebuild_study(folder: Path, study: Study, command: str) -> Path:

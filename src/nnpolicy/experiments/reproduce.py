@@ -24,6 +24,7 @@ from nnpolicy.experiments.backends import (
     run_requests,
     write_plan,
 )
+from nnpolicy.experiments.export import LIGHT_FILES, PlainFiles, export_folder
 from nnpolicy.experiments.paper_runs import (
     EXPERIMENTS,
     FULL,
@@ -35,10 +36,7 @@ from nnpolicy.experiments.paper_runs import (
     paper_suite,
 )
 from nnpolicy.experiments.run_folder import (
-    METRICS_JSONL,
     check_out,
-    read_metrics,
-    write_metrics,
 )
 from nnpolicy.experiments.thresholds import RETURNS_FILE, with_measured_thresholds
 from nnpolicy.files import locked, write_json_atomic
@@ -235,19 +233,17 @@ def check_sweep_out(folder: Path) -> None:
     check_out(folder)
 
 
-LIGHT_FILES = (
-    "config.json",
-    "metrics.csv",
-    "metrics.jsonl",
-    "sticky.json",
-    "search.json",
-    "result.json",
-    "evaluations.jsonl",
+SWEEP_FILES = PlainFiles(
+    files=(PLAN_FILE, "sweep.json", RETURNS_FILE, "figures/frames_*.png"),
+    run_files=LIGHT_FILES,
+    folders=("figures",),
 )
+"""A sweep's plain results: what its report is computed from, and the frame strips (which
+need the checkpoints) as pictures."""
 
 
 def export_runs(sweep: Path, target: Path, then: Callable[[Path], Path] | None = None) -> Path:
-    """Copy a sweep's plain results (not its checkpoints) to ``target``.
+    """Copy a sweep's plain results (``SWEEP_FILES``, not its checkpoints) to ``target``.
 
     What is copied is all the report is computed from, so the copy can be committed and its
     report rebuilt anywhere with ``nnpolicy report TARGET``; the frame strips, which need the
@@ -257,27 +253,18 @@ def export_runs(sweep: Path, target: Path, then: Callable[[Path], Path] | None =
     from nnpolicy.experiments.backends import read_plan
 
     requests = read_plan(sweep / PLAN_FILE)
-    if target.resolve() == sweep.resolve():
-        raise NNPolicyError("--export must name another folder than the sweep")
-    check_sweep_out(target)
-    if not any(is_done(r, sweep / "runs" / r.name, checkpoint=False) for r in requests):
-        raise NNPolicyError(f"{sweep} holds no finished run; there is nothing to export")
-    target.mkdir(parents=True, exist_ok=True)
-    with locked(target):
-        shutil.copy2(sweep / PLAN_FILE, target / PLAN_FILE)
-        for name in ("sweep.json", RETURNS_FILE):
-            if (sweep / name).is_file():
-                shutil.copy2(sweep / name, target / name)
-        for request in requests:
-            source, copy = sweep / "runs" / request.name, target / "runs" / request.name
-            for name in LIGHT_FILES:
-                if (source / name).is_file():
-                    copy.mkdir(parents=True, exist_ok=True)
-                    shutil.copy2(source / name, copy / name)
-            if (source / METRICS_JSONL).is_file():
-                # only the rows the checkpoint vouches for: the copy has no checkpoint
-                write_metrics(copy, read_metrics(source))
-        (target / "figures").mkdir(exist_ok=True)
-        for strip in (sweep / "figures").glob("frames_*.png"):
-            shutil.copy2(strip, target / "figures" / strip.name)
-        return then(target) if then is not None else target
+
+    def check() -> None:
+        check_sweep_out(target)
+        if not any(is_done(r, sweep / "runs" / r.name, checkpoint=False) for r in requests):
+            raise NNPolicyError(f"{sweep} holds no finished run; there is nothing to export")
+
+    return export_folder(
+        sweep,
+        target,
+        SWEEP_FILES,
+        then if then is not None else lambda folder: folder,
+        runs=[f"runs/{r.name}" for r in requests],
+        what="the sweep",
+        check=check,
+    )

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.export import LIGHT_FILES, PlainFiles
 from nnpolicy.experiments.paper_runs import STICKY_LEVELS
 from nnpolicy.files import LOCK_FILE, locked, write_json_atomic
 from nnpolicy.policies.config import NNConfig
@@ -36,6 +37,8 @@ PROBE_FILE = "probe.json"
 PROBE_FORMAT = "nnpolicy-probe"
 RANDOM_FILE = "random.json"
 KINDS = ("random", "nn1", "nn2", "ppo")
+PROBE_FILES = PlainFiles(files=(PROBE_FILE,), run_files=(*LIGHT_FILES, RANDOM_FILE), every_run=True)
+"""A probe's plain results: its settings and each part's results, without checkpoints."""
 
 
 @dataclass(frozen=True)
@@ -491,40 +494,35 @@ def probe(
 
 
 def export_probe(folder: Path, target: Path) -> Path:
-    """Copy a finished probe's plain results (no checkpoints) to ``target``; its card's path.
+    """Copy a finished probe's plain results (``PROBE_FILES``, no checkpoints) to ``target``;
+    its card's path.
 
     What is copied is all the card is computed from, so the copy can be committed and its card
     redrawn anywhere with ``nnpolicy report TARGET``. ``target`` must be a new
     folder or an earlier export of a probe with the same settings.
     """
-    import shutil
-
-    from nnpolicy.experiments.reproduce import LIGHT_FILES
-    from nnpolicy.experiments.run_folder import METRICS_JSONL, read_metrics, write_metrics
+    from nnpolicy.experiments.export import export_folder
     from nnpolicy.probe.card import write_card
 
     settings = read_settings(folder)
-    if target.resolve() == folder.resolve():
-        raise NNPolicyError("--export must name another folder than --out")
-    unfinished = [
-        job.name for job in jobs(settings) if not is_done(settings, job, folder / job.name)
-    ]
-    if unfinished:
-        raise NNPolicyError(
-            f"{folder} has unfinished parts ({', '.join(unfinished[:3])}"
-            f"{', ...' if len(unfinished) > 3 else ''}); run the same probe again to finish it"
-        )
-    _check_folder(target, settings)
-    target.mkdir(parents=True, exist_ok=True)
-    with locked(target):
-        shutil.copy2(folder / PROBE_FILE, target / PROBE_FILE)
-        for job in jobs(settings):
-            source, copy = folder / job.name, target / job.name
-            copy.mkdir(parents=True, exist_ok=True)
-            for name in (*LIGHT_FILES, RANDOM_FILE):
-                if name != METRICS_JSONL and (source / name).is_file():
-                    shutil.copy2(source / name, copy / name)
-            if (source / METRICS_JSONL).is_file():
-                # only the rows the checkpoint vouches for: the copy has no checkpoint
-                write_metrics(copy, read_metrics(source))
-        return write_card(target)
+
+    def check() -> None:
+        unfinished = [
+            job.name for job in jobs(settings) if not is_done(settings, job, folder / job.name)
+        ]
+        if unfinished:
+            raise NNPolicyError(
+                f"{folder} has unfinished parts ({', '.join(unfinished[:3])}"
+                f"{', ...' if len(unfinished) > 3 else ''}); run the same probe again to finish it"
+            )
+        _check_folder(target, settings)
+
+    return export_folder(
+        folder,
+        target,
+        PROBE_FILES,
+        write_card,
+        runs=[job.name for job in jobs(settings)],
+        what="--out",
+        check=check,
+    )

@@ -1,0 +1,101 @@
+"""Copying a folder's plain results (no checkpoints) for committing, then writing its report.
+
+A sweep, a study and a probe export the same way (``export_folder``); what each copies is data,
+a ``PlainFiles`` per kind (``nnpolicy.experiments.reproduce.SWEEP_FILES``,
+``nnpolicy.analysis.ablation_report.STUDY_FILES``, ``nnpolicy.probe.run.PROBE_FILES``), and its
+report writer is called on the copy.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TypeVar
+
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.run_folder import METRICS_JSONL, read_metrics, write_metrics
+from nnpolicy.files import locked
+
+T = TypeVar("T")
+
+LIGHT_FILES = (
+    "config.json",
+    "metrics.csv",
+    "metrics.jsonl",
+    "sticky.json",
+    "search.json",
+    "result.json",
+    "evaluations.jsonl",
+)
+"""A run folder's plain files: its settings, metrics and results, without its checkpoint."""
+
+
+@dataclass(frozen=True)
+class PlainFiles:
+    """The plain results of one kind of folder: all its report is computed from."""
+
+    files: tuple[str, ...]
+    """Glob patterns (or names) under the folder, each file they match copied."""
+    run_files: tuple[str, ...]
+    """Names copied from each run folder where present; ``metrics.jsonl`` is written with only
+    the rows the run's checkpoint vouches for (the copy has no checkpoint), with its CSV view."""
+    folders: tuple[str, ...] = ()
+    """Folders made in the copy even when nothing is copied into them."""
+    run_needs: str | None = None
+    """A run folder without this file is not copied; with it, its metrics are always written
+    (an empty table where it has none)."""
+    every_run: bool = False
+    """Each run folder is made in the copy even when nothing is copied into it."""
+
+
+def export_folder(
+    source: Path,
+    target: Path,
+    files: PlainFiles,
+    then: Callable[[Path], T],
+    *,
+    runs: Iterable[str] = (),
+    what: str = "the folder",
+    check: Callable[[], None] | None = None,
+) -> T:
+    """Copy the plain results of ``source`` that ``files`` names to ``target``, then return
+    ``then(target)`` (the kind's report writer), called while ``target`` is still locked.
+
+    ``runs`` are the run folders (relative to ``source``) whose ``files.run_files`` are copied.
+    ``target`` must be another folder than ``source`` (``what`` names the source in the
+    refusal); ``check`` refuses whatever else the kind refuses before anything is written.
+    """
+    if target.resolve() == source.resolve():
+        raise NNPolicyError(f"--export must name another folder than {what}")
+    if check is not None:
+        check()
+    target.mkdir(parents=True, exist_ok=True)
+    with locked(target):
+        for pattern in files.files:
+            for path in sorted(source.glob(pattern)):
+                if path.is_file():
+                    copy = target / path.relative_to(source)
+                    copy.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copy2(path, copy)
+        for folder in files.folders:
+            (target / folder).mkdir(parents=True, exist_ok=True)
+        for run in runs:
+            _copy_run(source / run, target / run, files)
+        return then(target)
+
+
+def _copy_run(source: Path, copy: Path, files: PlainFiles) -> None:
+    if files.run_needs is not None and not (source / files.run_needs).is_file():
+        return
+    if files.every_run:
+        copy.mkdir(parents=True, exist_ok=True)
+    for name in files.run_files:
+        if name != METRICS_JSONL and (source / name).is_file():
+            copy.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source / name, copy / name)
+    if files.run_needs is not None or (source / METRICS_JSONL).is_file():
+        # only the rows the checkpoint vouches for: the copy has no checkpoint
+        copy.mkdir(parents=True, exist_ok=True)
+        write_metrics(copy, read_metrics(source))
