@@ -19,13 +19,19 @@ if TYPE_CHECKING:
     from nnpolicy.rollout.episodes import Episode
 
 
+def succeeded(episode: Episode, threshold: float, success: str = "return") -> bool:
+    """Whether ``episode`` succeeded (``NNConfig.success``).
+
+    success "return": its return is >= ``threshold``; "info": ``info["is_success"]`` held on
+    one of its steps.
+    """
+    if success == "info":
+        return episode.reached_success
+    return episode.total_return >= threshold
+
+
 class Admission:
     """The paper's rule: an episode is stored when its return reaches the bar (tau)."""
-
-    def succeeded(self, policy: NNPolicy, episodes: list[Episode]) -> np.ndarray:
-        """Whether each episode succeeded, by the config's success rule (one bool each)."""
-        threshold = policy.config.threshold
-        return np.array([e.total_return >= threshold for e in episodes], dtype=bool)
 
     def admit(self, policy: NNPolicy, episodes: list[Episode]) -> list[Episode]:
         """The episodes of a finished batch that enter the buffer."""
@@ -38,11 +44,7 @@ class Admission:
 
 
 class SuccessInfo(Admission):
-    """An episode is stored, and succeeds, when ``info["is_success"]`` held on one of its steps."""
-
-    def succeeded(self, policy: NNPolicy, episodes: list[Episode]) -> np.ndarray:
-        """Whether ``info["is_success"]`` held on a step of each episode."""
-        return np.array([e.reached_success for e in episodes], dtype=bool)
+    """An episode is stored when ``info["is_success"]`` held on one of its steps."""
 
     def admit(self, policy: NNPolicy, episodes: list[Episode]) -> list[Episode]:
         """The episodes that reached success."""

@@ -31,17 +31,20 @@ def fresh_state(rows: int, guidance: int) -> np.ndarray:
     return state
 
 
-def successors(policy: NN2, tuples: np.ndarray) -> np.ndarray:
-    """The next tuple of the same stored episode (the tuple itself at its episode's end)."""
-    ends = np.cumsum(policy.buffer.lengths)
+def successors(policy: NN2, tuples: np.ndarray, ends: np.ndarray | None = None) -> np.ndarray:
+    """The next tuple of the same stored episode (the tuple itself at its episode's end).
+
+    ``ends``: the stored episodes' ends (``np.cumsum`` of their lengths), if already at hand.
+    """
+    ends = np.cumsum(policy.buffer.lengths) if ends is None else ends
     end = ends[np.searchsorted(ends, tuples, side="right")]
     return np.where(tuples + 1 < end, tuples + 1, tuples)
 
 
-def tuple_keys(policy: NN2, tuples: np.ndarray) -> np.ndarray:
+def tuple_keys(policy: NN2, tuples: np.ndarray, ends: np.ndarray | None = None) -> np.ndarray:
     """(len(tuples), key) the keys of stored tuples, weighted as the index holds them."""
     b, history = policy.buffer, policy.config.history
-    ends = np.cumsum(b.lengths)
+    ends = np.cumsum(b.lengths) if ends is None else ends
     episode = np.searchsorted(ends, tuples, side="right")
     start = ends[episode] - b.lengths[episode]
     rows = np.maximum(tuples[:, None] + np.arange(1 - history, 1)[None, :], start[:, None])
@@ -60,8 +63,9 @@ def nearest(policy: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
     taken = np.zeros(len(queries), dtype=bool)
     have = np.flatnonzero(guide[:, 0] >= 0)
     if len(have):
-        candidates = successors(policy, guide[have, :k].astype(np.int64).ravel())
-        keys = tuple_keys(policy, candidates).reshape(len(have), k, -1)
+        ends = np.cumsum(policy.buffer.lengths)  # once a step, for both look-ups
+        candidates = successors(policy, guide[have, :k].astype(np.int64).ravel(), ends)
+        keys = tuple_keys(policy, candidates, ends).reshape(len(have), k, -1)
         distances = np.sqrt(((keys - weighted[have, None, :]) ** 2).sum(axis=2))
         candidates = candidates.reshape(len(have), k)
         order = np.argsort(distances, axis=1, kind="stable")

@@ -17,6 +17,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from nnpolicy.policies import admission, archive, empty_buffer
 from nnpolicy.policies.exploring import BatchPlan
 
@@ -56,4 +58,7 @@ def hooks_for(policy: NNPolicy) -> Hooks:
 def _record_replays(policy: NNPolicy, batch: BatchPlan, episodes: list[Episode]) -> None:
     """Tell the policy how the episodes it retrieved for fared (NN-1 counts its replays)."""
     if batch.from_buffer:
-        policy.record_replays(policy.hooks.admit.succeeded(policy, episodes))
+        c = policy.config
+        policy.record_replays(
+            np.array([admission.succeeded(e, c.threshold, c.success) for e in episodes], bool)
+        )

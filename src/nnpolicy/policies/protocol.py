@@ -22,6 +22,7 @@ import numpy as np
 
 from nnpolicy import threads
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.policies.admission import succeeded
 from nnpolicy.policies.exploring import paper_plans
 from nnpolicy.policies.hooks import Hooks
 from nnpolicy.rollout.episodes import EVALUATE, EVALUATE_SAVED, TRAIN, Episode, run_batch
@@ -213,17 +214,6 @@ def summary(episodes: list[Episode], threshold: float, success: str = "return") 
         episodes=len(episodes),
         steps=sum(len(e.actions) for e in episodes),
     )
-
-
-def succeeded(episode: Episode, threshold: float, success: str = "return") -> bool:
-    """Whether ``episode`` succeeded (``NNConfig.success``).
-
-    success "return": its return is >= ``threshold``; "info": ``info["is_success"]`` held on
-    one of its steps.
-    """
-    if success == "info":
-        return episode.reached_success
-    return episode.total_return >= threshold
 
 
 def success_rate(episodes: list[Episode], threshold: float, success: str = "return") -> float:
