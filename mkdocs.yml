@@ -26,6 +26,7 @@ nav:
   - Probing a task: probe.md
   - Reproducing the paper: reproducing.md
   - Results: results.md
+  - Statistics: statistics.md
   - The full report: results/paper/report.md
   - The ablation study: results/ablations/ablations.md
   - Beyond the paper: results/beyond/report.md

@@ -11,7 +11,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from nnpolicy.analysis import report
+from nnpolicy.analysis import aggregates, report
 from nnpolicy.analysis.report import Filmer, write_report
 from nnpolicy.experiments.filming import film_final_policies
 from nnpolicy.experiments.reproduce import SweepOptions, export_runs, run_sweep
@@ -35,6 +35,7 @@ def reproduce(
     films no final policy.
     """
     chosen = dataclasses.replace(options or SweepOptions(), **changes)
+    aggregates.require()
     return run_sweep(
         out, chosen, then=lambda folder: write_report(folder, _filmer(folder) if frames else None)
     )
@@ -50,6 +51,7 @@ def rebuild(folder: Path, frames: bool = True) -> Path:
     frame strips are filmed again from the runs' checkpoints (the only episodes it runs),
     without, those already in ``figures/`` are kept.
     """
+    aggregates.require()
     return report.rebuild(folder, _filmer(folder) if frames else None)
 
 
@@ -59,4 +61,5 @@ def export(sweep: Path, target: Path) -> Path:
     The copy can be committed; ``nnpolicy report TARGET --no-frames`` rebuilds the same
     ``summary.json`` from it anywhere. Returns the report's path.
     """
+    aggregates.require()
     return export_runs(sweep, target, then=lambda folder: write_report(folder))

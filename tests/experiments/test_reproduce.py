@@ -93,7 +93,11 @@ def test_the_tiny_suite_produces_every_figure_and_table(tmp_path):
     assert [r.task for r in filmed] == list(FIG2_TASKS)
     assert {(r.experiment, r.seed) for r in filmed} == {("fig2", 0)}
     records = json.loads((tmp_path / "summary.json").read_text())
-    assert {r["experiment"] for r in records} == {"fig2", "fig3", "fig4", "table1"}
+    assert {r["experiment"] for r in records} == {"fig2", "fig3", "fig4", "table1", "fig2-across"}
+    assert "## Fig. 2 across the tasks" in text
+    assert (tmp_path / "figures" / "fig2_across_tasks.png").read_bytes()[:4] == b"\x89PNG"
+    across = {r["metric"] for r in records if r["experiment"] == "fig2-across"}
+    assert across == {"iqm_final_success", "probability_of_improvement", "iqm_success"}
     # the numbers come from the runs' metrics files
     record = next(
         r

@@ -18,13 +18,16 @@ from matplotlib.figure import Figure
 
 from nnpolicy.analysis import paper_values
 from nnpolicy.analysis.stats import (
-    FLAT_GAIN,
+    FLAT_RULE,
     FLAT_WINDOW,
+    INTERVALS,
+    RATE,
     curve_band,
     final_value,
+    flat_text,
     flatness,
+    gain_bounds,
     interval_text,
-    is_flat,
     mean_ci,
 )
 from nnpolicy.errors import NNPolicyError
@@ -43,7 +46,8 @@ STUDY_FILE = "study.json"
 
 
 def _interval(values: list[float]) -> str:
-    return interval_text(*mean_ci(values), 3)
+    """A success rate's mean and interval (every plain interval here is one)."""
+    return interval_text(*mean_ci(values, bounds=RATE), 3)
 
 
 def _signed_interval(values: list[float]) -> str:
@@ -64,12 +68,11 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
         f"Rebuilt with `{command}`. {study.seeds} seeds per setting; one iteration is "
         f"{study.train_episodes} training episodes then {study.eval_episodes} evaluation "
         "episodes. *Final* is the mean evaluation success of a run's last 3 iterations; the "
-        "table gives the mean over seeds with a 95% bootstrap interval, and *vs default* the "
+        f"table gives the mean over seeds with its {INTERVALS}, and *vs default* the "
         "mean per-seed difference from the default on the same seed. *Best single evaluation* "
         "is the highest of a run's per-iteration evaluations (100 episodes each), the figure a "
         "report of the best iteration would give. *Gain, last 5* is the "
-        f"mean of the last {FLAT_WINDOW} iterations minus the {FLAT_WINDOW} before: a curve "
-        f"counts as flat when it is below {FLAT_GAIN} and its interval includes 0.",
+        f"mean of the last {FLAT_WINDOW} iterations minus the {FLAT_WINDOW} before; {FLAT_RULE}.",
         "",
     ]
     found = False
@@ -139,9 +142,8 @@ def write_study_report(out: Path, study: Study, command: str) -> Path:
             if np.isnan(gains).any():
                 gain_text, flat = "—", "—"
             else:
-                mean, low, high = mean_ci(gains)
-                gain_text = interval_text(mean, low, high, 3, signed=True)
-                flat = "yes" if is_flat(mean, low, high) else "no"
+                gain_text = interval_text(*mean_ci(gains), 3, signed=True)
+                flat = flat_text(*gain_bounds(gains))
             best = [float(max(curve[:length])) for curve in runs]
             lines.append(
                 f"| {variant} | {questions[variant]} | {_interval(finals)} | {difference} | "
@@ -279,7 +281,7 @@ def _plot(
     figure = Figure(figsize=(6.4, 4.0))
     axes = figure.subplots()
     for variant, runs in curves.items():
-        mean, low, high = curve_band(runs)
+        mean, low, high = curve_band(runs, bounds=RATE)
         x = np.arange(1, len(mean) + 1)
         axes.plot(x, mean, label=variant, linewidth=2.0 if variant == "default" else 1.2)
         axes.fill_between(x, low, high, alpha=0.15)

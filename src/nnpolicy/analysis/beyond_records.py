@@ -9,12 +9,14 @@ training environment steps and the wall-clock time of a run, the action norm.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from nnpolicy.analysis import aggregates
+from nnpolicy.analysis.aggregates import Estimate
 from nnpolicy.analysis.records import Record, Sweep
-from nnpolicy.analysis.stats import curve_band, final_value, mean_ci
+from nnpolicy.analysis.stats import NORM, RATE, curve_band, final_value, mean_ci
 from nnpolicy.experiments.beyond import MEASURES, PAPER, Comparison, comparison_of, listed_order
 from nnpolicy.experiments.paper_runs import RunRequest
 
@@ -25,6 +27,8 @@ class Row:
 
     comparison: Comparison
     final: Record
+    finals: list[float]
+    """Each seed's final value, in seed order."""
     difference: Record | None
     """Per-seed final minus the paper variant's on the same seed (None for the paper's)."""
     first_stored: list[float]
@@ -51,11 +55,28 @@ class Group:
 
 
 @dataclass
+class Pooled:
+    """One setting against the paper's variant across the tasks of its question that both ran
+    (success only), as rliable computes it.
+    """
+
+    setting: str
+    tasks: list[str]
+    runs: int
+    iqm: Estimate
+    paper_iqm: Estimate
+    improvement: Estimate
+    """The probability that a run of the setting ends above one of the paper's variant."""
+
+
+@dataclass
 class Beyond:
     """The beyond section's groups, and their records for ``summary.json``."""
 
     groups: list[Group]
     records: list[Record]
+    pooled: dict[str, list[Pooled]] = field(default_factory=dict)
+    """Per question asked on two tasks or more, each setting across those tasks."""
 
 
 def _by_setting(sweep: Sweep) -> dict[tuple[str, str], list[tuple[Comparison, RunRequest]]]:
@@ -93,7 +114,12 @@ def beyond(sweep: Sweep) -> Beyond | None:
                 paper_finals = finals
             setting = f"{name}: {variant}"
             final = _record(
-                task, variant, setting, f"final {paper_comparison.measure}", finals.values()
+                task,
+                variant,
+                setting,
+                f"final {paper_comparison.measure}",
+                finals.values(),
+                RATE if column == "eval_success_rate" else None,
             )
             difference = None
             common = sorted(set(finals) & set(paper_finals))
@@ -110,12 +136,16 @@ def beyond(sweep: Sweep) -> Beyond | None:
                 Row(
                     comparison=comparison,
                     final=final,
+                    finals=list(finals.values()),
                     difference=difference,
                     first_stored=[_first_stored(rows) for rows in metrics],
                     train_steps=float(np.mean([rows[-1]["env_steps"] for rows in metrics])),
                     wall_s=float(np.mean([sum(r["wall_time_s"] for r in m) for m in metrics])),
-                    action_norm=_record(task, variant, setting, "action norm", norms),
-                    curve=curve_band([[row[column] for row in rows] for rows in metrics]),
+                    action_norm=_record(task, variant, setting, "action norm", norms, NORM),
+                    curve=curve_band(
+                        [[row[column] for row in rows] for rows in metrics],
+                        bounds=RATE if column == "eval_success_rate" else None,
+                    ),
                     sticky=_sticky(sweep, requests, task, variant, setting),
                 )
             )
@@ -125,7 +155,54 @@ def beyond(sweep: Sweep) -> Beyond | None:
     if not groups:
         return None
     groups.sort(key=lambda g: listed_order(g.name, g.task))
-    return Beyond(groups, records)
+    result = Beyond(groups, records)
+    result.pooled = pool(groups)
+    for question, pooled in result.pooled.items():
+        for one in pooled:
+            label = f"{len(one.tasks)} tasks: {', '.join(one.tasks)}"
+            for metric, estimate in (
+                ("iqm_final_success", one.iqm),
+                ("paper_iqm_final_success", one.paper_iqm),
+                ("probability_of_improvement", one.improvement),
+            ):
+                value = (estimate.value, estimate.low, estimate.high)
+                records.append(
+                    Record("beyond-across", label, one.setting, question, metric, *value, one.runs)
+                )
+    return result
+
+
+def pool(groups: list[Group]) -> dict[str, list[Pooled]]:
+    """Each setting of a question against its paper variant, on the success tasks both ran."""
+    by_question: dict[str, dict[str, dict[str, list[float]]]] = {}
+    for group in groups:
+        if group.measure != "success":
+            continue
+        for row in group.rows:
+            label = f"{row.comparison.variant} ({row.comparison.policy_name})"
+            if row.comparison.variant == PAPER:
+                label = PAPER
+            by_question.setdefault(group.name, {}).setdefault(label, {})[group.task] = row.finals
+    pooled: dict[str, list[Pooled]] = {}
+    paper_iqms: dict[tuple[tuple[str, ...], int], Estimate] = {}
+    for name, settings in by_question.items():
+        paper = settings.get(PAPER, {})
+        for setting, finals in settings.items():
+            tasks = [task for task in finals if task in paper]
+            if setting == PAPER or len(tasks) < 2:
+                continue
+            runs = min(len(values) for t in tasks for values in (finals[t], paper[t]))
+            mine = np.array([finals[t][:runs] for t in tasks]).T
+            theirs = np.array([paper[t][:runs] for t in tasks]).T
+            key = (tuple(tasks), runs)
+            if key not in paper_iqms:
+                paper_iqms[key] = aggregates.iqm({PAPER: theirs})[PAPER]
+            better = aggregates.improvement({setting: (mine, theirs)})[setting]
+            iqm = aggregates.iqm({setting: mine})[setting]
+            pooled.setdefault(name, []).append(
+                Pooled(setting, tasks, runs, iqm, paper_iqms[key], better)
+            )
+    return pooled
 
 
 def _sticky(
@@ -136,7 +213,12 @@ def _sticky(
     levels = sorted({level for e in evaluations for level in e})
     return {
         level: _record(
-            task, variant, setting, f"success at sticky {level:g}", [e[level] for e in evaluations]
+            task,
+            variant,
+            setting,
+            f"success at sticky {level:g}",
+            [e[level] for e in evaluations],
+            RATE,
         )
         for level in levels
         if all(level in e for e in evaluations)
@@ -150,7 +232,14 @@ def _first_stored(rows: list[dict[str, float]]) -> float:
     return float("nan")
 
 
-def _record(task: str, variant: str, setting: str, metric: str, values: Iterable[float]) -> Record:
+def _record(
+    task: str,
+    variant: str,
+    setting: str,
+    metric: str,
+    values: Iterable[float],
+    bounds: tuple[float, float] | None = None,
+) -> Record:
     numbers = [float(v) for v in values]
-    mean, low, high = mean_ci(numbers)
+    mean, low, high = mean_ci(numbers, bounds=bounds)
     return Record("beyond", task, variant, setting, metric, mean, low, high, len(numbers))

@@ -23,10 +23,13 @@ from nnpolicy.analysis import paper_values
 from nnpolicy.analysis.stats import (
     FINAL_ITERATIONS,
     FLAT_WINDOW,
+    NORM,
+    RATE,
     curve_band,
     final_value,
     first_iteration_reaching,
     flatness,
+    gain_bounds,
     is_flat,
     mean_ci,
     median_ci,
@@ -66,7 +69,8 @@ class Record:
     (iterations to a level, over the seeds that reached it, as the report gives it)."""
     ci_low: float
     ci_high: float
-    """The 95% bootstrap interval of that statistic."""
+    """The 95% interval of that statistic: Student t for a mean (``stats.mean_ci``), order
+    statistics for a median; the 90% t-interval for the bounds on a gain."""
     seeds: int
     paper_value: float | None = None
     paper_note: str = ""
@@ -139,7 +143,7 @@ class Curve:
     mean: np.ndarray
     low: np.ndarray
     high: np.ndarray
-    """The 95% bootstrap band, per iteration."""
+    """The 95% t-interval band, per iteration."""
     final: Record
     """Final success: the mean of each run's last ``FINAL_ITERATIONS`` iterations."""
     runs: int
@@ -147,13 +151,15 @@ class Curve:
     """For each of ``REACH_LEVELS``, the first iteration of each seed that reached it."""
     gain: Record | None = None
     """The gain of the last ``FLAT_WINDOW`` iterations over those before (None if shorter)."""
+    gain_bounds: Record | None = None
+    """The same gain with its 90% interval: the bounds the equivalence test reads."""
 
     @property
     def flat(self) -> bool | None:
-        """Whether the curve has flattened (``stats.is_flat``); None when too short to say."""
-        if self.gain is None:
+        """Whether the curve is shown flat (``stats.is_flat``); None when too short to say."""
+        if self.gain_bounds is None:
             return None
-        return is_flat(self.gain.mean, self.gain.ci_low, self.gain.ci_high)
+        return is_flat(self.gain_bounds.ci_low, self.gain_bounds.ci_high)
 
 
 @dataclass
@@ -179,7 +185,9 @@ def fig2(sweep: Sweep) -> Fig2 | None:
             runs = sweep.metrics_of(requests)
             if not runs:
                 continue
-            mean, low, high = curve_band([[row["eval_success_rate"] for row in m] for m in runs])
+            mean, low, high = curve_band(
+                [[row["eval_success_rate"] for row in m] for m in runs], bounds=RATE
+            )
             paper = paper_values.FIG2_FINAL_SUCCESS.get((task, variant))
             final = Record(
                 "fig2",
@@ -187,7 +195,7 @@ def fig2(sweep: Sweep) -> Fig2 | None:
                 variant,
                 f"last {FINAL_ITERATIONS} iterations",
                 "final_eval_success_rate",
-                *mean_ci([final_value(m, "eval_success_rate") for m in runs]),
+                *mean_ci([final_value(m, "eval_success_rate") for m in runs], bounds=RATE),
                 len(runs),
                 paper[0] if paper else None,
                 paper[1] if paper else "",
@@ -210,22 +218,53 @@ def fig2(sweep: Sweep) -> Fig2 | None:
                         )
                     )
             gains = [flatness([row["eval_success_rate"] for row in m]) for m in runs]
-            gain = None
+            gain = bounds = None
             if not np.isnan(gains).any():
+                setting = f"last {FLAT_WINDOW} iterations minus the {FLAT_WINDOW} before"
                 gain = Record(
                     "fig2",
                     task,
                     variant,
-                    f"last {FLAT_WINDOW} iterations minus the {FLAT_WINDOW} before",
+                    setting,
                     "gain_last_iterations",
                     *mean_ci(gains),
                     len(runs),
                 )
-                result.records.append(gain)
+                bounds = Record(
+                    "fig2",
+                    task,
+                    variant,
+                    setting,
+                    "gain_last_iterations_90",
+                    gain.mean,
+                    *gain_bounds(gains),
+                    len(runs),
+                )
+                result.records += [gain, bounds]
             result.curves[task].append(
-                Curve(task, variant, mean, low, high, final, len(runs), reached, gain)
+                Curve(task, variant, mean, low, high, final, len(runs), reached, gain, bounds)
             )
     return result
+
+
+def fig2_runs(
+    sweep: Sweep, variants: Sequence[str]
+) -> tuple[dict[str, dict[str, list[float]]], dict[str, dict[str, list[list[float]]]]]:
+    """Per variant, then task (the paper's order), each seed's final success and its success
+    curve, in seed order: what ``across_tasks`` compares.
+    """
+    finals: dict[str, dict[str, list[float]]] = {v: {} for v in variants}
+    curves: dict[str, dict[str, list[list[float]]]] = {v: {} for v in variants}
+    groups = sweep.groups("fig2")
+    for (task, variant), requests in sorted(groups.items(), key=lambda g: task_order(g[0][0])):
+        if variant not in finals:
+            continue
+        runs = sweep.metrics_of(sorted(requests, key=lambda r: r.seed))
+        if runs:
+            name = task.removeprefix("Sparse")
+            finals[variant][name] = [final_value(m, "eval_success_rate") for m in runs]
+            curves[variant][name] = [[row["eval_success_rate"] for row in m] for m in runs]
+    return finals, curves
 
 
 # ----- Fig. 3 --------------------------------------------------------------------------------
@@ -260,7 +299,7 @@ def fig3(sweep: Sweep) -> Fig3 | None:
                 variant,
                 "final policy",
                 "action_norm_mean",
-                *mean_ci([final_value(m, "action_norm_mean") for m in runs]),
+                *mean_ci([final_value(m, "action_norm_mean") for m in runs], bounds=NORM),
                 len(runs),
             )
             result.records.append(record)
@@ -276,7 +315,7 @@ def fig3(sweep: Sweep) -> Fig3 | None:
             variant,
             f"{results[0]['steps']} steps",
             metric,
-            *mean_ci([r[metric] for r in results]),
+            *mean_ci([r[metric] for r in results], bounds=_bounds_of(metric)),
             len(results),
         )
         result.records.append(record)
@@ -313,6 +352,10 @@ def fig3(sweep: Sweep) -> Fig3 | None:
     result.norms = dict(result.norms)
     result.tasks = sorted(result.norms, key=lambda t: task_order("Sparse" + t))
     return result
+
+
+def _bounds_of(metric: str) -> tuple[float, float]:
+    return RATE if metric == "success_rate" else NORM
 
 
 # ----- Fig. 4 --------------------------------------------------------------------------------
@@ -432,7 +475,7 @@ def table1(sweep: Sweep) -> Table1 | None:
                 variant,
                 f"sticky={level:g}",
                 "success_rate",
-                *mean_ci([e[level] for e in evaluations]),
+                *mean_ci([e[level] for e in evaluations], bounds=RATE),
                 len(evaluations),
                 paper_values.TABLE1_STICKY[(variant, level)],
                 "Table 1",

@@ -15,7 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from nnpolicy.analysis import report_figures
-from nnpolicy.analysis.beyond_records import Beyond, beyond
+from nnpolicy.analysis.across_tasks import across_section, across_tasks, draw_across
+from nnpolicy.analysis.aggregates import Estimate
+from nnpolicy.analysis.beyond_records import Beyond, Group, Pooled, beyond
 from nnpolicy.analysis.records import (
     FIG3_LABELS,
     REACH_LEVELS,
@@ -26,11 +28,19 @@ from nnpolicy.analysis.records import (
     Sweep,
     Table1,
     best_final_policies,
+    fig2_runs,
     gather,
     run_clocks,
     task_order,
 )
-from nnpolicy.analysis.stats import FINAL_ITERATIONS, FLAT_GAIN, FLAT_WINDOW, interval_text
+from nnpolicy.analysis.stats import (
+    FINAL_ITERATIONS,
+    FLAT_RULE,
+    FLAT_WINDOW,
+    INTERVALS,
+    flat_text,
+    interval_text,
+)
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import provenance
 from nnpolicy.experiments.backends import is_done, read_plan
@@ -55,6 +65,10 @@ def _fmt(value: float | None, digits: int = 2) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     return f"{value:.{digits}f}"
+
+
+ACROSS_FILE = "fig2_across_tasks.png"
+LABELS = {"nn1": "NN-1", "nn2": "NN-2"}
 
 
 def _interval(record: Record, digits: int = 2) -> str:
@@ -90,7 +104,8 @@ def fig2_section(fig2: Fig2, image: str) -> str:
             reach = [_median_iteration(curve.reached[level], curve.runs) for level in REACH_LEVELS]
             final = curve.final
             gain = "-" if curve.gain is None else _signed_interval(curve.gain)
-            flat = {None: "-", True: "yes", False: "no"}[curve.flat]
+            bounds = curve.gain_bounds
+            flat = "-" if bounds is None else flat_text(bounds.ci_low, bounds.ci_high)
             lines.append(
                 f"| {task} | {curve.variant} | {_interval(final)} | "
                 f"{_fmt(final.paper_value)} {final.paper_note} | {_diff(final)} | "
@@ -99,12 +114,12 @@ def fig2_section(fig2: Fig2, image: str) -> str:
     return (
         "## Fig. 2: success rate against iterations\n\n"
         "Each iteration is the training episodes (noise on) followed by the evaluation "
-        "episodes (noise off); curves are the mean over seeds with a 95% bootstrap band. "
-        f"Final success is the mean of a run's last {FINAL_ITERATIONS} iterations; iterations "
-        "to a level are the median over the seeds that reached it. *Gain* is the mean of a "
-        f"run's last {FLAT_WINDOW} iterations minus the {FLAT_WINDOW} before (mean over seeds "
-        f"[95% CI]); a curve counts as *flat* when the gain is below {FLAT_GAIN} and its "
-        "interval includes 0.\n\n"
+        "episodes (noise off); curves are the mean over seeds with a band of their "
+        f"{INTERVALS}, as every interval here is unless named. Final success is the mean of a "
+        f"run's last {FINAL_ITERATIONS} iterations; iterations to a level are the median over "
+        f"the seeds that reached it. *Gain* is the mean of a run's last {FLAT_WINDOW} "
+        f"iterations minus the {FLAT_WINDOW} before (mean over seeds [95% CI]); {FLAT_RULE}."
+        "\n\n"
         f"![Fig. 2]({image})\n\n" + "\n".join(lines) + "\n"
     )
 
@@ -230,7 +245,7 @@ def beyond_section(result: Beyond, image: str) -> str:
         "Options that go past the paper's policies (`nnpolicy reproduce --only beyond`), each "
         "run on the same seeds as the paper's variant of its group. *Final* is the mean of a "
         f"run's last {FINAL_ITERATIONS} iterations (evaluation success, or mean evaluation return "
-        "on the dense tasks), mean over seeds [95% bootstrap interval]; *minus the paper's* is "
+        f"on the dense tasks), mean over seeds [{INTERVALS}]; *minus the paper's* is "
         "the mean per-seed difference with its interval. *First stored* is the median over "
         "seeds of the first iteration that ended with an episode in the buffer (how many seeds "
         "ever stored one); steps and time are a run's training environment steps and its "
@@ -264,7 +279,40 @@ def beyond_section(result: Beyond, image: str) -> str:
                 )
             )
         parts.append("\n".join(lines) + "\n")
+        if group is _last_of(result.groups, group.name) and group.name in result.pooled:
+            parts.append(_pooled_table(group.name, result.pooled[group.name]))
     return "\n".join(parts)
+
+
+def _last_of(groups: list[Group], name: str) -> Group:
+    return [g for g in groups if g.name == name][-1]
+
+
+def _pooled_table(name: str, settings: list[Pooled]) -> str:
+    """A question's settings against the paper's variant across its success tasks."""
+    lines = [
+        f"### {name[0].upper()}{name[1:]}: across tasks",
+        "",
+        "Each setting against the paper's variant on the success tasks of this question that "
+        "both ran, as `rliable` computes it: the interquartile mean of the runs' final success "
+        "over those tasks, and the probability that a run of the setting ends above a run of "
+        "the paper's variant on the same task (ties count half), averaged over the tasks; 95% "
+        "stratified-bootstrap intervals.",
+        "",
+        "| setting | tasks | IQM of final success | the paper's IQM there | "
+        "probability of improvement |",
+        "|---|---|---|---|---|",
+    ]
+    for one in settings:
+        lines.append(
+            f"| {one.setting} | {', '.join(one.tasks)} | {_estimate(one.iqm)} | "
+            f"{_estimate(one.paper_iqm)} | {_estimate(one.improvement)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _estimate(estimate: Estimate) -> str:
+    return interval_text(estimate.value, estimate.low, estimate.high)
 
 
 def _seconds(value: float) -> str:
@@ -306,9 +354,16 @@ def write(
     folder.mkdir(parents=True, exist_ok=True)
     gathered = gather(sweep)
     sections = []
+    across = None
     if gathered.fig2 is not None:
         image = report_figures.draw_fig2(gathered.fig2, folder)
         sections.append(fig2_section(gathered.fig2, f"figures/{image.name}"))
+        finals, curves = fig2_runs(sweep, ("nn1", "nn2"))
+        across = across_tasks(finals, [("nn1", "nn2")], "fig2-across", curves)
+        if across is not None:
+            path = draw_across(across, LABELS, folder / ACROSS_FILE)
+            title = "## Fig. 2 across the tasks"
+            sections.append(across_section(across, LABELS, f"figures/{path.name}", title))
     if gathered.fig3 is not None and gathered.fig3.norms:
         image = report_figures.draw_fig3(gathered.fig3, folder)
         sections.append(fig3_section(gathered.fig3, f"figures/{image.name}"))
@@ -329,7 +384,13 @@ def write(
         sections.append(frames_section(strips))
     (root / "summary.json").write_text(
         json.dumps(
-            [r.as_dict() for r in gathered.records + (past.records if past else [])], indent=1
+            [
+                r.as_dict()
+                for r in gathered.records
+                + (across.records if across else [])
+                + (past.records if past else [])
+            ],
+            indent=1,
         )
         + "\n"
     )

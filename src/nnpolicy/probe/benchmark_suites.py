@@ -18,10 +18,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.files import write_json_atomic, write_text_atomic
+
+if TYPE_CHECKING:
+    from nnpolicy.analysis.across_tasks import Across
 
 SUITE_FORMAT = "nnpolicy-probe-suite"
 PUBLISHED_PAGE = "docs/results/probe/published-returns.md"
@@ -138,10 +141,12 @@ def probe_suite(
     sticky_episodes, ppo, workers, on_plan, on_done), the same for every task. A task already
     probed with these settings is kept, a part-done one resumed, as ``probe`` does.
     """
+    from nnpolicy.analysis.aggregates import require
     from nnpolicy.probe.run import probe
 
     if not tasks:
         raise NNPolicyError("a suite needs at least one task")
+    require()  # the suite's table compares its tasks with rliable: refused before any run
     for task in tasks:
         if on_task is not None:
             on_task(task)
@@ -153,8 +158,10 @@ def export_suite(tasks: tuple[SuiteTask, ...], out: Path, target: Path) -> Path:
     """Export every task's finished probe (``nnpolicy.probe.run.export_probe``) from ``out`` to
     ``target``, then write the suite's table there; the table's path.
     """
+    from nnpolicy.analysis.aggregates import require
     from nnpolicy.probe.run import export_probe
 
+    require()
     for task in tasks:
         export_probe(out / task.folder, target / task.folder)
     return write_suite(tasks, target)
@@ -190,15 +197,47 @@ def suite_data(tasks: tuple[SuiteTask, ...], out: Path) -> dict[str, Any]:
 
 
 def _finals(part: dict[str, Any]) -> dict[str, Any]:
-    return {"success": part["final_success"], "return": part["final_return"]}
+    return {
+        "success": part["final_success"],
+        "return": part["final_return"],
+        "per_seed_success": part["per_seed_final_success"],
+    }
+
+
+ACROSS_FILE = "suite_across_tasks.png"
+POLICIES = {"nn1": "NN-1", "nn2": "NN-2", "ppo": "PPO"}
+PAIRS = (("nn1", "ppo"), ("nn2", "ppo"), ("nn1", "nn2"))
+
+
+def suite_across(data: dict[str, Any]) -> Across | None:
+    """The suite's policies compared across its tasks (rliable's IQM, probability of
+    improvement and performance profiles); PPO only where every task ran it.
+    """
+    from nnpolicy.analysis.across_tasks import across_tasks
+
+    rows = data["tasks"]
+    kinds = [k for k in POLICIES if all(row[k] is not None for row in rows)]
+    finals = {k: {row["env_id"]: row[k]["per_seed_success"] for row in rows} for k in kinds}
+    pairs = [pair for pair in PAIRS if set(pair) <= set(kinds)]
+    return across_tasks(finals, pairs, "suite-across")
 
 
 def write_suite(tasks: tuple[SuiteTask, ...], out: Path) -> Path:
-    """Write ``suite.json`` and ``suite.md`` in ``out`` from the task folders; the .md path."""
+    """Write ``suite.json`` and ``suite.md`` in ``out`` from the task folders, with the
+    across-task comparison and its figure; the .md path.
+    """
+    from nnpolicy.analysis.across_tasks import across_section, draw_across
+
     data = suite_data(tasks, out)
+    across = suite_across(data)
+    text = suite_markdown(data)
+    if across is not None:
+        data["across"] = [record.as_dict() for record in across.records]
+        draw_across(across, POLICIES, out / ACROSS_FILE)
+        text += "\n" + across_section(across, POLICIES, ACROSS_FILE, "## Across tasks")
     write_json_atomic(out / "suite.json", data)
     path = out / "suite.md"
-    write_text_atomic(path, suite_markdown(data))
+    write_text_atomic(path, text)
     return path
 
 

@@ -19,7 +19,7 @@ What the card says, exactly:
 - **50% and 90% evaluation success**: the training steps and wall time at the end of the first
   iteration whose evaluation success rate reached the level.
 - Each of these is given as the seeds that reached it (of all seeds) and the mean over those
-  seeds with a 95% bootstrap interval (``nnpolicy.analysis.stats.mean_ci``).
+  seeds with a 95% t-interval (``nnpolicy.analysis.stats.mean_ci``).
 - **Final success**: a run's mean evaluation success over its last
   ``nnpolicy.analysis.stats.FINAL_ITERATIONS`` iterations; mean over seeds with a 95% interval.
   The **NN-1 minus NN-2 gap** is the same over the per-seed differences (paired by seed): how
@@ -45,6 +45,7 @@ from scipy.stats import binomtest
 
 from nnpolicy.analysis.stats import (
     FINAL_ITERATIONS,
+    RATE,
     curve_band,
     final_value,
     first_iteration_reaching,
@@ -70,10 +71,12 @@ VERDICTS = (
 POLICY_LABELS = {"nn1": "NN-1", "nn2": "NN-2", "random": "random", "ppo": "PPO"}
 
 
-def _interval(values: list[float]) -> dict[str, float] | None:
+def _interval(
+    values: list[float], bounds: tuple[float, float] | None = None
+) -> dict[str, float] | None:
     if not values:
         return None
-    mean, low, high = mean_ci(values)
+    mean, low, high = mean_ci(values, bounds=bounds)
     return {"mean": mean, "low": low, "high": high}
 
 
@@ -146,7 +149,7 @@ def _policy_part(
     final_returns = [final_value(rows, "eval_return_mean") for rows in runs]
     firsts = [_at(rows, _first_training_success(rows)) for rows in runs]
     part: dict[str, Any] = {
-        "final_success": _interval(finals),
+        "final_success": _interval(finals, RATE),
         "final_return": _interval(final_returns),
         "per_seed_final_success": finals,
         "first_success": {
@@ -168,7 +171,7 @@ def _policy_part(
         values = [s[probability] for s in sticky if probability in s]
         if len(values) != settings.seeds:
             raise NNPolicyError(f"a sticky.json of {kind} lacks the result at p={probability}")
-        levels.append({"sticky": probability, "success": _interval(values)})
+        levels.append({"sticky": probability, "success": _interval(values, RATE)})
     part["sticky"] = levels
     return part, runs
 
@@ -252,7 +255,8 @@ def _ppo_part(folder: Path, settings: ProbeSettings) -> dict[str, Any] | None:
         walls.append(float(result["wall_time_s"]))
     return {
         "steps": settings.budget,
-        "final_success": _interval(finals),
+        "per_seed_final_success": finals,
+        "final_success": _interval(finals, RATE),
         "final_return": _interval(returns),
         "wall_time_s": _interval(walls),
     }
@@ -281,7 +285,9 @@ def card_data(folder: Path) -> dict[str, Any]:
     curves: dict[str, Any] = {}
     for kind in ("nn1", "nn2"):
         card[kind], runs = _policy_part(folder, settings, kind)
-        mean, low, high = curve_band([[r["eval_success_rate"] for r in rows] for rows in runs])
+        mean, low, high = curve_band(
+            [[r["eval_success_rate"] for r in rows] for rows in runs], bounds=RATE
+        )
         steps = np.mean([[r["env_steps"] for r in rows] for rows in runs], axis=0)
         curves[kind] = {
             "env_steps": steps.tolist(),
