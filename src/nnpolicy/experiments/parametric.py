@@ -50,24 +50,11 @@ def minibatch(rollout: int, largest: int) -> int:
     return rollout // parts
 
 
-def train_ppo(
-    env_id: str,
-    env_kwargs: dict[str, Any],
-    steps: int,
-    seed: int,
-    eval_episodes: int,
-    folder: Path,
-) -> dict[str, Any]:
-    """Train PPO for ``steps`` steps, evaluate it deterministically, write ``result.json``.
-
-    The result holds the means and, per evaluation episode, ``returns`` and ``successes``
-    (whether ``info["is_success"]`` held on a step).
-    """
+def fit_ppo(env_id: str, env_kwargs: dict[str, Any], steps: int, seed: int) -> Any:
+    """A Stable-Baselines3 PPO trained for ``steps`` steps on the task: the model."""
     sb3 = require_baselines()
     from stable_baselines3.common.env_util import make_vec_env
 
-    started = time.perf_counter()
-    env = make_env(env_id, env_kwargs)
     # Sixteen environments a rollout and minibatches of 512 make PPO several times faster per
     # step on one core than one environment and minibatches of 64, at 2,048 steps a rollout.
     envs = max(1, min(PPO_ENVS, steps // 1024))
@@ -83,10 +70,20 @@ def train_ppo(
         n_steps=rollout // envs,
         batch_size=minibatch(rollout, PPO_BATCH if envs > 1 else 64),
     )
-    model.learn(total_timesteps=steps)
+    return model.learn(total_timesteps=steps)
+
+
+def evaluate_ppo(
+    model: Any, env_id: str, env_kwargs: dict[str, Any], seed: int, episodes: int
+) -> dict[str, Any]:
+    """The model's deterministic episodes on the task, on the evaluation episodes an NN policy
+    of the same seed evaluates on (``NNPolicy.evaluate``): means, and per episode ``returns``
+    and ``successes`` (whether ``info["is_success"]`` held on a step).
+    """
+    env = make_env(env_id, env_kwargs)
     returns, norms, successes = [], [], []
     low, high = env.action_space.low, env.action_space.high  # type: ignore[attr-defined]
-    for number in range(eval_episodes):
+    for number in range(episodes):
         observation, _ = env.reset(seed=reset_seed(seed, EVALUATE_SAVED, 0, number))
         total, episode_norms, done, reached = 0.0, [], False, False
         while not done:
@@ -99,15 +96,39 @@ def train_ppo(
         returns.append(total)
         norms.append(float(np.mean(episode_norms)))
         successes.append(reached)
-    result: dict[str, Any] = {
+    return {
         "success_rate": float(np.mean(successes)),
         "return_mean": float(np.mean(returns)),
         "action_norm_mean": float(np.mean(norms)),
-        "steps": steps,
-        "envs": envs,
-        "wall_time_s": time.perf_counter() - started,
         "returns": returns,
         "successes": successes,
+    }
+
+
+def train_ppo(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    steps: int,
+    seed: int,
+    eval_episodes: int,
+    folder: Path,
+) -> dict[str, Any]:
+    """Train PPO for ``steps`` steps, evaluate it deterministically, write ``result.json``.
+
+    The result holds ``evaluate_ppo``'s means and per-episode ``returns`` and ``successes``.
+    """
+    started = time.perf_counter()
+    model = fit_ppo(env_id, env_kwargs, steps, seed)
+    evaluated = evaluate_ppo(model, env_id, env_kwargs, seed, eval_episodes)
+    result: dict[str, Any] = {
+        "success_rate": evaluated["success_rate"],
+        "return_mean": evaluated["return_mean"],
+        "action_norm_mean": evaluated["action_norm_mean"],
+        "steps": steps,
+        "envs": model.n_envs,
+        "wall_time_s": time.perf_counter() - started,
+        "returns": evaluated["returns"],
+        "successes": evaluated["successes"],
     }
     folder.mkdir(parents=True, exist_ok=True)
     write_json_atomic(folder / RESULT_FILE, result)
