@@ -45,6 +45,7 @@ from scipy.stats import binomtest
 
 from nnpolicy.analysis.stats import (
     FINAL_ITERATIONS,
+    NORM,
     RATE,
     curve_band,
     final_value,
@@ -83,7 +84,7 @@ def _interval(
 def _reached(values: list[float | None], seeds: int) -> dict[str, Any]:
     """Seeds that reached a point, and the mean over those of when (None where none did)."""
     kept = [float(v) for v in values if v is not None]
-    return {"seeds": len(kept), "of": seeds, "value": _interval(kept)}
+    return {"seeds": len(kept), "of": seeds, "value": _interval(kept, NORM)}
 
 
 def _json(path: Path) -> Any:
