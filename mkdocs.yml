@@ -30,6 +30,7 @@ nav:
   - The full report: results/paper/report.md
   - The ablation study: results/ablations/ablations.md
   - Beyond the paper: results/beyond/report.md
+  - "Recommended presets: the protocol": results/recommended/protocol.md
   - Exploration before learning: results/exploration.md
   - Difficulty cards of benchmark tasks: results/probe/suite.md
   - Published returns of parametric agents: results/probe/published-returns.md

@@ -34,13 +34,15 @@ def test_every_group_has_the_paper_s_variant_and_names_are_unique():
         for field, value in comparison.overrides.items():
             assert request.config.flat()[field] == value
     # the paper's variant is the defaults but for the paper's own protocol (Fig. 4's tau, Cart
-    # Pole's action repeat), which every other variant of its group shares
+    # Pole's action repeat, the graph index Fig. 2 searches Half-Cheetah's NN-2 with), which
+    # every other variant of its group shares
     papers = {(c.group, c.task): c for c in COMPARISONS if c.variant == PAPER}
     for comparison in COMPARISONS:
         paper = papers[(comparison.group, comparison.task)]
-        assert set(paper.overrides) <= {"threshold", "action_repeat"}
-        repeat = paper.overrides.get("action_repeat", 1)
-        assert comparison.overrides.get("action_repeat", 1) == repeat
+        assert set(paper.overrides) <= {"threshold", "action_repeat", "index"}
+        for shared, default in (("action_repeat", 1), ("index", "auto")):
+            value = paper.overrides.get(shared, default)
+            assert comparison.overrides.get(shared, default) == value
 
 
 def test_beyond_runs_only_when_asked_and_the_quick_scale_caps_its_iterations():
@@ -137,3 +139,32 @@ def test_the_section_sets_each_setting_beside_the_paper_s_from_the_runs(tmp_path
         r for r in records if r["variant"] == "ou-first" and r["metric"] == "success at sticky 0.25"
     ]
     assert record["mean"] == pytest.approx(np.mean([rate["success_rate"] for rate in rates]))
+
+
+def test_the_storing_groups_baselines_are_fig2_s_runs_with_the_same_settings():
+    """Storing up to the success is measured against the committed Fig. 2 runs: the paper's
+    variant of each storing group has their settings and iterations, and the committed beyond
+    folder holds copies of their files."""
+    from pathlib import Path
+
+    fig2 = {r.name: r for r in paper_suite(FULL, ("fig2",))}
+    storing = {r.name: r for r in paper_suite(FULL, ("beyond",)) if "/storing-" in r.name}
+    root = Path(__file__).resolve().parents[2] / "docs" / "results"
+    for (task, policy), variant in beyond.FIG2_BASELINES.items():
+        group = beyond.slug(f"{beyond.STORING}, {policy.upper().replace('NN', 'NN-')}")
+        for seed in range(FULL.seeds):
+            ours = storing[f"beyond/{group}/{task}/{PAPER}/seed{seed}"]
+            theirs = fig2[f"fig2/{task}/{variant}/seed{seed}"]
+            assert ours.config.to_dict() == theirs.config.to_dict()
+            assert (ours.iterations, ours.env_id, ours.env_kwargs) == (
+                theirs.iterations,
+                theirs.env_id,
+                theirs.env_kwargs,
+            )
+            copy = root / "beyond" / "runs" / ours.name
+            if copy.is_dir():  # the committed copy is the committed run, byte for byte
+                for name in ("config.json", "metrics.jsonl"):
+                    original = root / "paper" / "runs" / theirs.name / name
+                    assert (copy / name).read_bytes() == original.read_bytes()
+    until = [r for name, r in storing.items() if "/until-success/" in name]
+    assert until and all(r.config.admission.until_success for r in until)

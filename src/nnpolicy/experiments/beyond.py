@@ -155,6 +155,35 @@ def _retrieval(
     )
 
 
+UNTIL_SUCCESS_TEXT = "each admitted episode stored only up to its success (--until-success)"
+STORING = "storing up to the success"
+"""The group of ``_storing``: the paper's variants as Fig. 2 runs them, so that the paper's
+runs of the committed Fig. 2 serve as its baseline (``FIG2_BASELINES``)."""
+
+
+def _storing(
+    task: str, policy: str, iterations: int, protocol: dict[str, Any] | None = None
+) -> tuple[Comparison, ...]:
+    """The paper's variant as Fig. 2 runs it on ``task``, and the same storing each admitted
+    episode only up to its success; ``protocol`` (an action repeat, Half-Cheetah's graph
+    index) is shared by both.
+    """
+    group = f"{STORING}, {_name(policy)}"
+    shared = protocol or {}
+    return (
+        Comparison(group, task, policy, PAPER, f"the paper's {_name(policy)}", iterations, shared),
+        Comparison(
+            group,
+            task,
+            policy,
+            "until-success",
+            UNTIL_SUCCESS_TEXT,
+            iterations,
+            {**shared, "until_success": True},
+        ),
+    )
+
+
 KEY_STD = {"key_scale": "std"}
 RELIABLE = (
     "replay the most reliable of the 5 nearest episodes (optimistic counts)",
@@ -254,8 +283,28 @@ COMPARISONS: tuple[Comparison, ...] = (
         },
         {"action_repeat": 4},
     ),
+    # Fig. 2's iterations, so that its committed paper runs are the baselines
+    *_storing("SparseReacher", "nn2", 60),
+    *_storing("SparseHalfCheetah", "nn2", 25, {"index": "hnsw"}),
+    *_storing("SparseCartpoleSwingup", "nn2", 40, {"action_repeat": 4}),
+    *_storing("SparseDoublePendulum", "nn2", 15),
+    *_storing("SparseReacher", "nn1", 100),
+    *_storing("SparseHalfCheetah", "nn1", 40),
+    *_storing("SparseDoublePendulum", "nn1", 15),
 )
 """Every comparison of ``nnpolicy reproduce --only beyond``, in the report's order."""
+
+FIG2_BASELINES = {
+    ("SparseReacher", "nn2"): "nn2",
+    ("SparseHalfCheetah", "nn2"): "nn2",
+    ("SparseCartpoleSwingup", "nn2"): "nn2-repeat4",
+    ("SparseDoublePendulum", "nn2"): "nn2",
+    ("SparseReacher", "nn1"): "nn1",
+    ("SparseHalfCheetah", "nn1"): "nn1",
+    ("SparseDoublePendulum", "nn1"): "nn1",
+}
+"""The storing group's paper variant per (task, policy): the Fig. 2 variant whose committed
+runs (``runs/fig2/TASK/VARIANT``) have the same settings and iterations."""
 
 
 def check_comparisons(comparisons: tuple[Comparison, ...]) -> None:
