@@ -131,10 +131,16 @@ def test_every_committed_config_still_loads_and_keeps_its_values():
         elif path.name == "config.json" and "config" in data:
             configs.append((data["config"], data["policy"]))
     assert len(configs) > 500
-    for flat, kind in configs:
-        config = NNConfig.from_dict(flat)
-        assert config.flat() == {**NNConfig().flat(), **flat}
+    nested = 0
+    for data, kind in configs:
+        config = NNConfig.from_dict(data)
+        if any(isinstance(value, dict) for value in data.values()):  # the nested form
+            nested += 1
+            assert config.to_dict() == data
+        else:  # the flat form of older files
+            assert config.flat() == {**NNConfig().flat(), **data}
         assert kind == "ppo" or config.refusal(kind) is None
+    assert nested  # the beyond plan is written in the nested form
 
 
 def test_nn2_refuses_a_buffer_smaller_than_one_episode():
