@@ -35,6 +35,7 @@ def cmd_train(args: argparse.Namespace) -> None:
     """Train an NN policy into a run folder."""
     from nnpolicy.experiments.run_folder import RunSpec, continue_training, open_run
     from nnpolicy.policies import NNConfig
+    from nnpolicy.policies.presets import preset_named
 
     folder = _folder(args.out, "--out")
     if args.tensorboard is not None:
@@ -42,7 +43,9 @@ def cmd_train(args: argparse.Namespace) -> None:
 
         require()  # the extra, before any work
     given = {name: getattr(args, name) for name in args.defaults if hasattr(args, name)}
-    values = {**args.defaults, **given}
+    preset = preset_named({**args.defaults, **given}["preset"])
+    preset.check_policy({**args.defaults, **given}["policy"])
+    values = {**args.defaults, **preset.options, **given}  # an explicit flag beats the preset
     config = NNConfig().with_options(**{name: values[name] for name in NNConfig.option_names()})
     env_kwargs = _env_kwargs(values["env_kwargs"])
     prepare = None
@@ -55,8 +58,11 @@ def cmd_train(args: argparse.Namespace) -> None:
         )
     else:
         env_id = args.env
-    spec = RunSpec(env_id, values["policy"], config, values["iterations"], env_kwargs)
+    named = given.get("preset")  # recorded only when named, as the folders before presets
+    spec = RunSpec(env_id, values["policy"], config, values["iterations"], env_kwargs, named)
     explicit = {"env_id", *given} - {"iterations"}  # --env (or --dataset) is always given
+    if named is not None:  # a preset named on purpose names its options on purpose
+        explicit |= set(preset.options)
     with open_run(
         folder, spec, resume=args.resume, force=args.force, explicit=explicit, prepare=prepare
     ) as run:
@@ -168,6 +174,7 @@ def _flag(
 
 def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     from nnpolicy.policies.config import OPTIONS, PAPER, POLICY_KINDS
+    from nnpolicy.policies.presets import PRESETS
 
     train = sub.add_parser(
         "train",
@@ -195,6 +202,18 @@ def _add_train_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[
         "NN-1 (nn1): replay the stored episode with the nearest initial state; NN-2 (nn2): every "
         "step, the action of the nearest stored state history",
         choices=POLICY_KINDS,
+    )
+    _flag(
+        train,
+        defaults,
+        "preset",
+        "paper",
+        "A named composition of the options below, which any of them given explicitly "
+        "overrides: "
+        + "; ".join(f"{p.name}: {p.summary}" for p in PRESETS.values())
+        + " (nnpolicy.policies.presets)",
+        choices=None,
+        metavar="NAME",
     )
     _flag(
         train,

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.policies.presets import KEY_STD, OU_FIRST, OU_HALF, OU_HALF_RETURN
 
 PAPER = "paper"
 """The variant of a group that is the paper's own, the baseline of the others."""
@@ -52,22 +53,8 @@ class Comparison:
             )
 
 
-FIRST_SUCCESS = {
-    "empty_buffer": "noise",
-    "empty_buffer_sigma": 1.0,
-    "empty_buffer_ou_dt": 1.0,
-}
-"""While nothing is stored, explore with the OU process alone at full range and per-step theta
-(dt 1): of the processes ``nnpolicy explore`` measured, the one that reached Mountain Car's goal.
-Once an episode is stored, exploration is the paper's (OU at sigma 0.2, dt 0.01)."""
 OU_FIRST_TEXT = "while the buffer is empty: OU alone at sigma 1, dt 1, not uniform actions"
-"""What ``FIRST_SUCCESS`` changes, in the report's words."""
-MIXED = {**FIRST_SUCCESS, "empty_buffer_share": 0.5}
-"""As ``FIRST_SUCCESS`` for half of the exploring episodes, the paper's uniform actions for the
-others: where uniform actions find the first success (Half-Cheetah), half of them still do."""
-RETURNING = {**MIXED, "archive_size": 100}
-"""``MIXED``, and half of the exploring episodes first return, open loop, to the most novel
-state an archived episode reached (return-then-explore), while nothing is stored."""
+"""What ``OU_FIRST`` changes, in the report's words."""
 NO_FLOOR = -1e9
 """A threshold below any return: with top-k, the buffer holds the best k episodes from the start."""
 STICKY = (0.05, 0.25, 0.5)
@@ -89,7 +76,7 @@ def _first_success(task: str, policy: str, iterations: int) -> tuple[Comparison,
             "ou-first",
             OU_FIRST_TEXT,
             iterations,
-            FIRST_SUCCESS,
+            OU_FIRST,
         ),
         Comparison(
             group,
@@ -98,7 +85,7 @@ def _first_success(task: str, policy: str, iterations: int) -> tuple[Comparison,
             "ou-half",
             "while the buffer is empty: half of the episodes as ou-first, half uniform",
             iterations,
-            MIXED,
+            OU_HALF,
         ),
         Comparison(
             group,
@@ -107,7 +94,7 @@ def _first_success(task: str, policy: str, iterations: int) -> tuple[Comparison,
             "ou-half-return",
             "ou-half, and half of the episodes first return to an archived novel state",
             iterations,
-            RETURNING,
+            OU_HALF_RETURN,
         ),
     )
 
@@ -184,7 +171,6 @@ def _storing(
     )
 
 
-KEY_STD = {"key_scale": "std"}
 RELIABLE = (
     "replay the most reliable of the 5 nearest episodes (optimistic counts)",
     {"choose": "reliable"},
@@ -278,7 +264,7 @@ COMPARISONS: tuple[Comparison, ...] = (
             "history-1": ("the key is the current observation alone", {"history": 1}),
             "ou-first": (
                 OU_FIRST_TEXT,
-                FIRST_SUCCESS,
+                OU_FIRST,
             ),
         },
         {"action_repeat": 4},

@@ -66,7 +66,7 @@ class Scale:
         values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         problems = field_problems(values, SCALE_FIELDS)
         # The checks of keys and entries below read only the fields of the right kind.
-        mapping = {
+        mapping: dict[str, Any] = {
             name: values[name] if SCALE_FIELDS[name].problem(values[name]) is None else {}
             for name in ("iterations", "ppo_steps", "taus", "fig4_iterations")
         }

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 import io
 import json
 import os
@@ -69,6 +70,7 @@ RUN_FIELDS = {
     "iterations": COUNT,
     "env_kwargs": Field("dict"),
     "config": Field("dict"),
+    "preset": Field("str", optional=True),
 }
 METRIC_FIELD = Field("float")
 LATER_COLUMNS = ("eval_env_steps",)
@@ -89,9 +91,15 @@ class RunSpec:
     config: NNConfig
     iterations: int
     env_kwargs: dict[str, Any]
+    preset: str | None = None
+    """The preset the config was built from (``nnpolicy.policies.presets``), if one was named."""
 
     def __post_init__(self) -> None:
-        fields = {name: rule for name, rule in RUN_FIELDS.items() if name != "config"}
+        fields = {
+            name: rule
+            for name, rule in RUN_FIELDS.items()
+            if name != "config" and (name != "preset" or self.preset is not None)
+        }
         check_fields({name: getattr(self, name) for name in fields}, fields, "run")
         if not isinstance(self.config, NNConfig):
             raise NNPolicyError(f"run config must be an NNConfig, got {type(self.config)}")
@@ -105,6 +113,8 @@ class RunSpec:
             "iterations": self.iterations,
             "env_kwargs": self.env_kwargs,
             "config": self.config.to_dict(),
+            # only when named, so that the folders written before presets read the same
+            **({} if self.preset is None else {"preset": self.preset}),
         }
 
     @classmethod
@@ -118,7 +128,12 @@ class RunSpec:
         except NNPolicyError as error:
             raise NNPolicyError(f"{where}, config: {error}") from None
         return cls(
-            data["env_id"], data["policy"], config, int(data["iterations"]), data["env_kwargs"]
+            data["env_id"],
+            data["policy"],
+            config,
+            int(data["iterations"]),
+            data["env_kwargs"],
+            data.get("preset"),
         )
 
 
@@ -320,7 +335,7 @@ def open_run(
 def _conflicts(stored: RunSpec, asked: RunSpec, explicit: Collection[str]) -> list[str]:
     """The settings named in ``explicit`` whose stored value differs from the asked one."""
     conflicts = []
-    for name in ("env_id", "policy", "env_kwargs"):
+    for name in ("env_id", "policy", "env_kwargs", "preset"):
         if name in explicit and getattr(stored, name) != getattr(asked, name):
             conflicts.append(f"{name} {getattr(stored, name)!r} (asked: {getattr(asked, name)!r})")
     stored_options, asked_options = stored.config.flat(), asked.config.flat()
@@ -366,7 +381,7 @@ def _reopen(folder: Path, spec: RunSpec, explicit: Collection[str] = ()) -> Run:
             write_metrics(folder, rows)
         target = max(stored.iterations, spec.iterations)
         if target != stored.iterations:
-            stored = RunSpec(stored.env_id, stored.policy, stored.config, target, stored.env_kwargs)
+            stored = dataclasses.replace(stored, iterations=target)
             write_json_atomic(folder / CONFIG_FILE, stored.to_dict())
     except BaseException:
         lock.release()

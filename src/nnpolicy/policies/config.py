@@ -30,6 +30,7 @@ from nnpolicy.policies.options import (
     group,
     option,
 )
+from nnpolicy.policies.presets import preset_named
 from nnpolicy.validation import BIG, COUNT, Field
 
 POLICY_KINDS = ("nn1", "nn2")
@@ -288,6 +289,18 @@ class NNConfig:
         """The options set away from the paper's defaults, by flag name."""
         paper = NNConfig().flat()
         return {name: value for name, value in self.flat().items() if paper[name] != value}
+
+    @classmethod
+    def preset(cls, name: str, policy: str | None = None, **options: Any) -> NNConfig:
+        """The preset ``name`` (``nnpolicy.policies.presets``), with ``options`` (by flag name)
+        overriding its values: ``NNConfig.preset("nn2-std", "nn2", seed=3)``.
+
+        ``policy`` (nn1 or nn2), when given, must be a kind the preset is made for.
+        """
+        found = preset_named(name)
+        if policy is not None:
+            found.check_policy(policy)
+        return cls().with_options(**{**found.options, **options})
 
     @classmethod
     def option_names(cls) -> list[str]:
