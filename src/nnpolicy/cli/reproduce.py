@@ -38,7 +38,8 @@ def add_parser(sub: Subparsers) -> None:
         str,
         PAPER,
         "experiments, comma-separated: the paper's fig2, fig3, fig4, table1, and beyond "
-        "(options that go past the paper, each beside the paper's variant)",
+        "(options that go past the paper, each beside the paper's variant) and selection "
+        "(the recommended presets' candidates beside the paper's, as their protocol fixes)",
         metavar="NAME,...",
     )
     what.add_argument(

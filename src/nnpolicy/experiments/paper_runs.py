@@ -15,11 +15,11 @@ from typing import Any
 
 from nnpolicy.envs.registry import TASKS, TASKS_BY_NAME
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.experiments import beyond
+from nnpolicy.experiments import beyond, selection
 from nnpolicy.policies import NNConfig
 from nnpolicy.validation import COUNT, POSITIVE, Field, field_problems
 
-EXPERIMENTS = ("fig2", "fig3", "fig4", "table1", "beyond")
+EXPERIMENTS = ("fig2", "fig3", "fig4", "table1", "beyond", "selection")
 PAPER_EXPERIMENTS = EXPERIMENTS[:4]
 """What ``nnpolicy reproduce`` runs unless ``--only`` names others: the paper's own."""
 STICKY_LEVELS = (0.0, 0.05, 0.25, 0.5)
@@ -60,7 +60,8 @@ class Scale:
     tau_episodes: int = 200
     sticky_episodes: int = 100
     beyond_iterations: int | None = None
-    """Beyond the paper: cap every comparison's iterations at this (None: each its own)."""
+    """Beyond the paper and the selection: cap every setting's iterations at this (None: each
+    its own)."""
 
     def __post_init__(self) -> None:
         values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
@@ -367,6 +368,9 @@ def paper_suite(scale: Scale, only: tuple[str, ...] = PAPER_EXPERIMENTS) -> list
     if "beyond" in only:
         for request in beyond_requests(scale):
             add(request)
+    if "selection" in only:
+        for request in selection_requests(scale):
+            add(request)
     # Longest first: a pool then finishes the sweep soonest.
     return sorted(requests.values(), key=lambda r: -r.cost)
 
@@ -393,6 +397,30 @@ def beyond_requests(scale: Scale) -> list[RunRequest]:
                     config=_nn(scale, seed, **comparison.overrides),
                     iterations=iterations,
                     sticky=comparison.sticky,
+                    sticky_episodes=scale.sticky_episodes,
+                )
+            )
+    return requests
+
+
+def selection_requests(scale: Scale) -> list[RunRequest]:
+    """The runs of the recommended presets' selection (``experiments.selection``), per seed."""
+    requests = []
+    for setting in selection.SETTINGS:
+        iterations = min(setting.iterations, scale.beyond_iterations or setting.iterations)
+        for seed in range(scale.seeds):
+            requests.append(
+                RunRequest(
+                    name=setting.run_name(seed),
+                    experiment="selection",
+                    task=setting.row.task,
+                    variant=setting.variant,
+                    seed=seed,
+                    env_id=f"nnpolicy/{setting.row.task}-v0",
+                    policy=setting.policy,
+                    config=_nn(scale, seed, **setting.overrides),
+                    iterations=iterations,
+                    sticky=setting.row.sticky,
                     sticky_episodes=scale.sticky_episodes,
                 )
             )
