@@ -80,3 +80,104 @@ def test_a_baseline_of_other_settings_is_refused(tmp_path, monkeypatch):
     config.write_text(config.read_text().replace('"iterations": ', '"iterations": 1'))
     with pytest.raises(NNPolicyError, match=f"seed3 is not the run selection/{row}/"):
         script.baseline_pairs(results)
+
+
+TWO_ROWS = (
+    selection.Row("PointMass", {"nn1": 3, "nn2": 2}, sticky=(0.0, 0.5)),
+    selection.Row("PointMass", {"nn1": 2, "nn2": 2}, {"action_repeat": 2}, suffix="repeat2"),
+)
+
+
+def test_the_report_applies_the_criterion_to_the_runs(tmp_path, monkeypatch):
+    """A selection of two rows of PointMass and one candidate per policy, run for real: the
+    report's paired differences, verdicts and choice follow from the run files."""
+    import dataclasses
+    import json
+
+    import numpy as np
+
+    from nnpolicy.analysis import selection_records
+    from nnpolicy.analysis.stats import final_value, mean_ci
+    from nnpolicy.experiments.run_folder import read_metrics
+    from nnpolicy.reproduction import reproduce
+
+    settings = tuple(
+        selection.Setting(row, policy, preset)
+        for row in TWO_ROWS
+        for policy, preset in (
+            ("nn1", PAPER),
+            ("nn1", "nn1-reliable"),
+            ("nn2", PAPER),
+            ("nn2", "nn2-std"),
+        )
+    )
+    monkeypatch.setattr(selection, "ROWS", TWO_ROWS)
+    monkeypatch.setattr(selection, "SETTINGS", settings)
+    monkeypatch.setattr(selection, "SEEDS", range(2))
+    scale = dataclasses.replace(
+        QUICK, seeds=2, train_episodes=6, eval_episodes=6, sticky_episodes=4, beyond_iterations=None
+    )
+    report = reproduce(tmp_path, scale=scale, only=("selection",), workers=1, frames=False)
+    text = report.read_text()
+    assert text.startswith("# nnpolicy: the recommended presets' selection")
+    assert "## The recommended presets: the selection" in text and "16 of 16 runs" in text
+    assert "| setting | PointMass | PointMass, 50% sticky | PointMass-repeat2 |" in text
+
+    def finals(setting, sticky=False):
+        values = []
+        for seed in range(2):
+            folder = tmp_path / "runs" / setting.run_name(seed)
+            if sticky:
+                rates = json.loads((folder / "sticky.json").read_text())
+                values.append(next(r["success_rate"] for r in rates if r["sticky"] == 0.5))
+            else:
+                values.append(final_value(read_metrics(folder), "eval_success_rate"))
+        return np.array(values)
+
+    records = json.loads((tmp_path / "summary.json").read_text())
+    gathered = selection_records.gather(
+        selection_records.Sweep(tmp_path, paper_suite(scale, ("selection",)))
+    )
+    for policy in ("nn1", "nn2"):
+        paper, candidate = gathered.settings[policy]
+        mine = [s for s in settings if s.policy == policy]
+        low_ends = []
+        for task, (ours, theirs, sticky) in {
+            "PointMass": (mine[1], mine[0], False),
+            "PointMass, 50% sticky": (mine[1], mine[0], True),
+            "PointMass-repeat2": (mine[3], mine[2], False),
+        }.items():
+            mean, low, high = mean_ci(finals(ours, sticky) - finals(theirs, sticky))
+            [record] = [
+                r
+                for r in records
+                if r["task"] == task
+                and r["variant"] == candidate.preset
+                and r["metric"] == "final success minus the paper's"
+            ]
+            assert (record["mean"], record["ci_low"], record["ci_high"]) == pytest.approx(
+                (mean, low, high), nan_ok=True
+            )
+            low_ends.append(low)
+        qualifies = all(low > -selection_records.MARGIN for low in low_ends)
+        assert candidate.qualifies is qualifies
+        assert gathered.chosen[policy] == (candidate.preset if qualifies else PAPER)
+        assert candidate.iqm is not None and candidate.improvement is not None
+        name = "NN-1" if policy == "nn1" else "NN-2"
+        if qualifies:
+            assert f"**{name}: {candidate.preset} is chosen**" in text
+        else:
+            assert f"**{name}: no candidate qualifies" in text
+
+
+def test_nothing_is_chosen_while_a_run_is_missing(tmp_path):
+    from nnpolicy.analysis import selection_records
+
+    script = load("selection_baselines")
+    script.copy_baselines(tmp_path)  # the paper's variants only: every candidate lacks its runs
+    gathered = selection_records.gather(
+        selection_records.Sweep(tmp_path, paper_suite(FULL, ("selection",)))
+    )
+    assert gathered.finished == 50 and gathered.planned == 270
+    assert gathered.chosen == {"nn1": None, "nn2": None}
+    assert all(c.qualifies is None for s in gathered.settings.values() for c in s)

@@ -33,6 +33,8 @@ from nnpolicy.analysis.records import (
     run_clocks,
     task_order,
 )
+from nnpolicy.analysis.selection_records import gather as gather_selection
+from nnpolicy.analysis.selection_report import selection_section
 from nnpolicy.analysis.stats import (
     FINAL_ITERATIONS,
     FLAT_RULE,
@@ -376,6 +378,9 @@ def write(
     if past is not None:
         image = report_figures.draw_beyond(past, folder)
         sections.append(beyond_section(past, f"figures/{image.name}"))
+    chosen = gather_selection(sweep)
+    if chosen is not None:
+        sections.append(selection_section(chosen))
     if film is not None:
         strips = report_figures.draw_frame_strips(film(best_final_policies(sweep)), folder)
     else:
@@ -389,14 +394,21 @@ def write(
                 for r in gathered.records
                 + (across.records if across else [])
                 + (past.records if past else [])
+                + (chosen.records if chosen else [])
             ],
             indent=1,
         )
         + "\n"
     )
+    title = (
+        "the paper's experiments, reproduced"
+        if gathered.records
+        else "beyond the paper"
+        if past is not None or chosen is None
+        else "the recommended presets' selection"
+    )
     header = [
-        "# nnpolicy: "
-        + ("the paper's experiments, reproduced" if gathered.records else "beyond the paper"),
+        "# nnpolicy: " + title,
         "",
         f"Produced by `{command}` ({scale_name} scale, seeds 0 to {seeds - 1}). Every number "
         "below is computed from the run folders under `runs/`; `summary.json` holds them "

@@ -1,0 +1,110 @@
+"""The report's selection section: the recommended presets' candidates beside the paper's."""
+
+from __future__ import annotations
+
+from nnpolicy.analysis.aggregates import Estimate
+from nnpolicy.analysis.selection_records import (
+    MARGIN,
+    STICKY_LEVEL,
+    Selection,
+    Setting,
+    tasks,
+)
+from nnpolicy.analysis.stats import INTERVALS, interval_text
+from nnpolicy.experiments.selection import PAPER, SEEDS
+
+NAMES = {"nn1": "NN-1", "nn2": "NN-2"}
+
+
+def selection_section(result: Selection) -> str:
+    """Per policy: final success per task, the paired differences, the aggregates, the choice."""
+    parts = [
+        "## The recommended presets: the selection\n\n"
+        "Each candidate preset and the paper's variant, on the protocol's tasks and seeds "
+        "(`docs/results/recommended/protocol.md`, `nnpolicy reproduce --only selection`). "
+        f"*Final success* is the mean over seeds of a run's last iterations [{INTERVALS}]; the "
+        f"sticky task is Sparse Reacher's final policies with a {STICKY_LEVEL:.0%} chance of "
+        "repeating the previous action. A candidate qualifies when, on every task, "
+        "the lower end of the 95% t-interval of its difference from the paper's variant "
+        f"(paired by seed) is above -{MARGIN:g}; of those that qualify, the highest "
+        "interquartile mean over the tasks is chosen (rliable, 95% stratified-bootstrap "
+        "intervals; *P(better)* is the probability that a run of it ends above a run of the "
+        f"paper's on the same task). {result.finished} of {result.planned} runs finished.\n"
+    ]
+    for policy, settings in result.settings.items():
+        parts.append(_policy_part(policy, settings, result.chosen[policy]))
+    return "\n".join(parts)
+
+
+def _policy_part(policy: str, settings: list[Setting], chosen: str | None) -> str:
+    name = NAMES[policy]
+    shown = tasks()
+    columns = "| setting | " + " | ".join(t.label for t in shown)
+    header, rule = columns + " |", "|---|" + "---|" * len(shown)
+    finals = [f"### {name}", "", "Final success:", "", header, rule]
+    for one in settings:
+        cells = [_mean_of(one, t.label) for t in shown]
+        finals.append(f"| {_label(one)} | " + " | ".join(cells) + " |")
+    differences = [
+        "",
+        "Minus the paper's, paired by seed, and across the tasks:",
+        "",
+        columns + " | IQM | P(better) | verdict |",
+        rule + "---|---|---|",
+    ]
+    paper = settings[0]
+    for one in settings[1:]:
+        cells = [
+            interval_text(d.mean, d.ci_low, d.ci_high, signed=True)
+            if (d := one.differences.get(t.label)) is not None
+            else "-"
+            for t in shown
+        ]
+        differences.append(
+            f"| {one.preset} | "
+            + " | ".join(cells)
+            + f" | {_estimate(one.iqm)} | {_estimate(one.improvement)} | {_verdict(one)} |"
+        )
+    differences.append(
+        f"| {_label(paper)} | "
+        + " | ".join("-" for _ in shown)
+        + f" | {_estimate(paper.iqm)} | - | - |"
+    )
+    return "\n".join([*finals, *differences, "", _choice_line(name, settings, chosen), ""])
+
+
+def _label(one: Setting) -> str:
+    return f"the paper's {NAMES[one.policy]}" if one.preset == PAPER else one.preset
+
+
+def _mean_of(one: Setting, task: str) -> str:
+    record = one.final.get(task)
+    if record is None:
+        return "-"
+    text = interval_text(record.mean, record.ci_low, record.ci_high)
+    return text if record.seeds >= len(SEEDS) else f"{text} ({record.seeds} seeds)"
+
+
+def _estimate(estimate: Estimate | None) -> str:
+    return "-" if estimate is None else interval_text(estimate.value, estimate.low, estimate.high)
+
+
+def _verdict(one: Setting) -> str:
+    if one.qualifies is None:
+        return f"runs missing on {len(one.missing)} tasks"
+    if one.qualifies:
+        return "qualifies"
+    return "ruled out by " + ", ".join(one.ruled_out_by)
+
+
+def _choice_line(name: str, settings: list[Setting], chosen: str | None) -> str:
+    if chosen is None:
+        missing = sum(1 for one in settings for _ in one.missing)
+        return (
+            f"**{name}: not decided.** {missing} (setting, task) pairs still lack a run; the "
+            "criterion is applied once every run is in."
+        )
+    if chosen == PAPER:
+        return f"**{name}: no candidate qualifies; the paper's {name} stays the recommendation.**"
+    best = next(one for one in settings if one.preset == chosen)
+    return f"**{name}: {chosen} is chosen** (interquartile mean {_estimate(best.iqm)})."
