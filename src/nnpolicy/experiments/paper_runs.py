@@ -8,7 +8,9 @@ sticky actions), and Fig. 3 reads the action norms of the Fig. 2 runs.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -301,26 +303,19 @@ def paper_suite(scale: Scale, only: tuple[str, ...] = PAPER_EXPERIMENTS) -> list
                 (variant, policy, {**overrides, "index": "hnsw"} if policy == "nn2" else overrides)
                 for variant, policy, overrides in variants
             ]
+        sticky = STICKY_LEVELS if ("table1" in only and task == "SparseReacher") else ()
         for variant, policy, overrides in variants:
-            for seed in seeds:
-                sticky = STICKY_LEVELS if ("table1" in only and task == "SparseReacher") else ()
-                add(
-                    RunRequest(
-                        name=f"fig2/{task}/{variant}/seed{seed}",
-                        experiment="fig2",
-                        task=task,
-                        variant=variant,
-                        seed=seed,
-                        env_id=f"nnpolicy/{task}-v0",
-                        policy=policy,
-                        config=_nn(scale, seed, **overrides),
-                        iterations=scale.iterations.get(
-                            f"{task}/{variant}", scale.iterations[task]
-                        ),
-                        sticky=sticky,
-                        sticky_episodes=scale.sticky_episodes,
-                    )
-                )
+            iterations = scale.iterations.get(f"{task}/{variant}", scale.iterations[task])
+            for request in _per_seed(
+                scale,
+                "fig2",
+                (task, variant, policy),
+                overrides,
+                (iterations, sticky),
+                functools.partial("fig2/{}/{}/seed{}".format, task, variant),
+                capped=False,
+            ):
+                add(request)
     if "fig3" in only:
         ppo_seeds = range(min(scale.seeds, scale.ppo_seeds or scale.seeds))
         for task, steps in scale.ppo_steps.items():
@@ -381,47 +376,65 @@ NO_PENALTY = {"Reacher": {"reward_control_weight": 0.0}, "HalfCheetah": {"ctrl_c
 def beyond_requests(scale: Scale) -> list[RunRequest]:
     """The runs of every comparison beyond the paper (``experiments.beyond``), per seed."""
     beyond.check_comparisons(beyond.COMPARISONS)
-    requests = []
-    for comparison in beyond.COMPARISONS:
-        iterations = min(comparison.iterations, scale.beyond_iterations or comparison.iterations)
-        for seed in range(scale.seeds):
-            requests.append(
-                RunRequest(
-                    name=beyond.run_name(comparison, seed),
-                    experiment="beyond",
-                    task=comparison.task,
-                    variant=comparison.variant,
-                    seed=seed,
-                    env_id=f"nnpolicy/{comparison.task}-v0",
-                    policy=comparison.policy,
-                    config=_nn(scale, seed, **comparison.overrides),
-                    iterations=iterations,
-                    sticky=comparison.sticky,
-                    sticky_episodes=scale.sticky_episodes,
-                )
-            )
-    return requests
+    return [
+        request
+        for c in beyond.COMPARISONS
+        for request in _per_seed(
+            scale,
+            "beyond",
+            (c.task, c.variant, c.policy),
+            c.overrides,
+            (c.iterations, c.sticky),
+            functools.partial(beyond.run_name, c),
+        )
+    ]
 
 
 def selection_requests(scale: Scale) -> list[RunRequest]:
     """The runs of the recommended presets' selection (``experiments.selection``), per seed."""
-    requests = []
-    for setting in selection.SETTINGS:
-        iterations = min(setting.iterations, scale.beyond_iterations or setting.iterations)
-        for seed in range(scale.seeds):
-            requests.append(
-                RunRequest(
-                    name=setting.run_name(seed),
-                    experiment="selection",
-                    task=setting.row.task,
-                    variant=setting.variant,
-                    seed=seed,
-                    env_id=f"nnpolicy/{setting.row.task}-v0",
-                    policy=setting.policy,
-                    config=_nn(scale, seed, **setting.overrides),
-                    iterations=iterations,
-                    sticky=setting.row.sticky,
-                    sticky_episodes=scale.sticky_episodes,
-                )
-            )
-    return requests
+    return [
+        request
+        for s in selection.SETTINGS
+        for request in _per_seed(
+            scale,
+            "selection",
+            (s.row.task, s.variant, s.policy),
+            s.overrides,
+            (s.iterations, s.row.sticky),
+            s.run_name,
+        )
+    ]
+
+
+def _per_seed(
+    scale: Scale,
+    experiment: str,
+    what: tuple[str, str, str],
+    overrides: dict[str, Any],
+    how_long: tuple[int, tuple[float, ...]],
+    name: Callable[[int], str],
+    capped: bool = True,
+) -> list[RunRequest]:
+    """One setting's run on each of the scale's seeds: ``what`` is its (task, variant,
+    policy), ``how_long`` its (iterations, sticky chances); with ``capped`` the scale's
+    ``beyond_iterations`` caps the iterations.
+    """
+    (task, variant, policy), (iterations, sticky) = what, how_long
+    return [
+        RunRequest(
+            name=name(seed),
+            experiment=experiment,
+            task=task,
+            variant=variant,
+            seed=seed,
+            env_id=f"nnpolicy/{task}-v0",
+            policy=policy,
+            config=_nn(scale, seed, **overrides),
+            iterations=min(iterations, scale.beyond_iterations or iterations)
+            if capped
+            else iterations,
+            sticky=sticky,
+            sticky_episodes=scale.sticky_episodes,
+        )
+        for seed in range(scale.seeds)
+    ]
