@@ -9,6 +9,7 @@ exclude_docs: |
   /results/paper/runs/
   /results/ablations/runs/
   /results/beyond/runs/
+  /results/recommended/selection/runs/
   /results/probe/*/runs/
 theme:
   name: material
@@ -31,6 +32,7 @@ nav:
   - The ablation study: results/ablations/ablations.md
   - Beyond the paper: results/beyond/report.md
   - "Recommended presets: the protocol": results/recommended/protocol.md
+  - "Recommended presets: the selection": results/recommended/selection/report.md
   - Exploration before learning: results/exploration.md
   - Difficulty cards of benchmark tasks: results/probe/suite.md
   - Published returns of parametric agents: results/probe/published-returns.md

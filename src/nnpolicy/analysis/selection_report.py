@@ -91,7 +91,8 @@ def _estimate(estimate: Estimate | None) -> str:
 
 def _verdict(one: Setting) -> str:
     if one.qualifies is None:
-        return f"runs missing on {len(one.missing)} tasks"
+        count = len(one.missing)
+        return f"runs missing on {count} task" + ("s" if count > 1 else "")
     if one.qualifies:
         return "qualifies"
     return "ruled out by " + ", ".join(one.ruled_out_by)
