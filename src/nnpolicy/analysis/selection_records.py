@@ -178,7 +178,8 @@ def _compare(one: Setting, paper: Setting) -> None:
         return
     x, y = _matrix(one), _matrix(paper)
     one.iqm = aggregates.iqm({one.preset: x})[one.preset]
-    paper.iqm = aggregates.iqm({PAPER: y})[PAPER]
+    if paper.iqm is None:  # the same bootstrap for every candidate: computed once
+        paper.iqm = aggregates.iqm({PAPER: y})[PAPER]
     one.improvement = aggregates.improvement({one.preset: (x, y)})[one.preset]
 
 
