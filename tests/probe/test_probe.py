@@ -372,3 +372,121 @@ def test_a_task_whose_episodes_end_early_still_gets_the_budget_of_experience(tmp
     card = json.loads((out / "card.json").read_text())
     assert card["verdict"] == VERDICTS[0] and card["random"]["episodes"] == len(random["lengths"])
     assert "within 3,000 steps each" in (out / "card.md").read_text()
+
+
+@pytest.fixture(scope="module")
+def preset_probe(tmp_path_factory):
+    out = tmp_path_factory.mktemp("probe") / "preset"
+    probe(POINT, out, threshold=1.0, ppo=False, workers=1, preset="nn2-std", **TINY)
+    return out
+
+
+def test_a_preset_runs_beside_the_paper_and_the_card_says_which_solved(point_probe, preset_probe):
+    assert read_settings(preset_probe).preset == "nn2-std"
+    assert "preset" not in json.loads((point_probe / "probe.json").read_text())
+    # the preset is made for NN-2: its NN-2 runs, under runs/PRESET/, with the preset's options
+    assert sorted(p.name for p in (preset_probe / "runs/nn2-std").iterdir()) == ["nn2"]
+    saved = json.loads((preset_probe / "runs/nn2-std/nn2/seed0/config.json").read_text())
+    config = NNConfig.from_dict(saved["config"]).flat()
+    expected = NNConfig.preset("nn2-std", "nn2").flat()
+    assert {name: config[name] for name in ("key_scale", "empty_buffer", "empty_buffer_share")} == {
+        name: expected[name] for name in ("key_scale", "empty_buffer", "empty_buffer_share")
+    }
+    # the paper's parts are the probe without a preset, run for run
+    for kind in ("nn1", "nn2"):
+        ours, theirs = (
+            [{k: v for k, v in row.items() if k != "wall_time_s"} for row in rows(f / run)]
+            for f, run in (
+                (preset_probe, f"runs/{kind}/seed1"),
+                (point_probe, f"runs/{kind}/seed1"),
+            )
+        )
+        assert ours == theirs
+    card = json.loads((preset_probe / "card.json").read_text())
+    paper = json.loads((point_probe / "card.json").read_text())
+    assert card["verdict"] == paper["verdict"]
+    assert card["nn1"]["final_success"] == paper["nn1"]["final_success"]
+    part = card["preset"]["policies"]["nn2"]
+    finals = [
+        np.mean(
+            [r["eval_success_rate"] for r in rows(preset_probe / f"runs/nn2-std/nn2/seed{s}")][-3:]
+        )
+        for s in range(2)
+    ]
+    assert part["per_seed_final_success"] == pytest.approx(finals)
+    assert list(card["preset"]["policies"]) == ["nn2"]
+    solved = [
+        label
+        for label, value in (
+            ("NN-1", card["nn1"]),
+            ("NN-2", card["nn2"]),
+            ("NN-2 (nn2-std)", part),
+        )
+        if value["final_success"]["mean"] >= 0.5
+    ]
+    assert card["solved_by"] == solved
+    # the preset's verdict: its NN-2, with the paper's NN-1 for the kind it is not made for
+    changed = {**card, "nn2": part}
+    assert card["preset"]["verdict"] == verdict(changed)
+    text = (preset_probe / "card.md").read_text()
+    assert "| NN-2 (nn2-std) |" in text and "| p | NN-1 | NN-2 | NN-2 (nn2-std) |" in text
+    assert f"preset nn2-std: {card['preset']['verdict']}" in text
+    assert f"solved by: {', '.join(solved) or 'none'}" in text
+    # and it rebuilds from the files alone, an export too
+    before = (preset_probe / "card.md").read_text()
+    write_card(preset_probe)
+    assert (preset_probe / "card.md").read_text() == before
+
+
+def test_a_preset_is_checked_before_anything_runs(point_probe, tmp_path, capsys):
+    from nnpolicy.probe.run import plan_probe
+
+    settings = plan_probe(
+        POINT,
+        threshold=1.0,
+        ppo=False,
+        preset="nn1-reliable",
+        nn_options={"empty_buffer": "noise", "empty_buffer_sigma": 0.5},
+    )
+    config = settings.config(0, preset="nn1-reliable").flat()
+    assert config["choose"] == "reliable" and config["empty_buffer_sigma"] == 0.5  # ours wins
+    assert settings.preset_kinds == ("nn1",)
+    assert plan_probe(POINT, threshold=1.0, ppo=False, preset="paper").preset is None
+    args = ["probe", "--env", POINT, "--threshold", "1", "--no-ppo", "--out"]
+    assert main([*args, str(tmp_path / "bad"), "--preset", "bogus"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "unknown preset 'bogus'" in err and "nn2-std" in err
+    assert not (tmp_path / "bad").exists()
+    # a folder probed without a preset is not continued with one
+    tiny = ["--budget", "6000", "--iterations", "4", "--seeds", "2", "--eval-episodes", "10"]
+    code = main([*args, str(point_probe), *tiny, "--sticky-episodes", "10", "--preset", "nn2-std"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "preset None (asked: 'nn2-std')" in err
+    # a probe file naming a preset this installation does not know is refused, by name
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    data = json.loads((point_probe / "probe.json").read_text())
+    (copy / "probe.json").write_text(json.dumps({**data, "preset": "bogus"}))
+    with pytest.raises(NNPolicyError, match="preset 'bogus' is none of this installation's"):
+        read_settings(copy)
+
+
+def test_a_suite_probed_with_a_preset_tables_it_beside_the_paper(preset_probe, tmp_path):
+    from nnpolicy.probe.benchmark_suites import Published, SuiteTask, write_suite
+
+    published = Published("A", 1.0, "1k", "S0")
+    tasks = tuple(SuiteTask(name, 1.0, published, published) for name in ("a/A-v0", "b/B-v0"))
+    for task in tasks:
+        shutil.copytree(preset_probe, tmp_path / task.folder)
+    text = write_suite(tasks, tmp_path).read_text()
+    data = json.loads((tmp_path / "suite.json").read_text())
+    card = json.loads((preset_probe / "card.json").read_text())
+    row = data["tasks"][0]["preset"]
+    assert row["name"] == "nn2-std" and row["verdict"] == card["preset"]["verdict"]
+    assert row["policies"]["nn2"]["success"] == card["preset"]["policies"]["nn2"]["final_success"]
+    assert "## With the preset nn2-std" in text and "| a/A-v0 | nn2-std |" in text
+    solved = int(card["preset"]["policies"]["nn2"]["final_success"]["mean"] >= 0.5)
+    assert f"by one of the preset's: {2 * solved} of 2" in text
+    # across the tasks, the preset's NN-2 against the paper's
+    assert "nn2@nn2-std over nn2" in [record["variant"] for record in data["across"]]
+    assert "NN-2 (nn2-std)" in text

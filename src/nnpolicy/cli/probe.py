@@ -107,6 +107,14 @@ def add_parser(sub: Subparsers) -> None:
         'for example \'{"index": "hnsw", "history": 2}\' (the paper\'s defaults otherwise)',
     )
     methods.add_argument(
+        "--preset",
+        default="paper",
+        metavar="NAME",
+        help="run this preset's NN-1 and NN-2 (those it is made for) beside the paper's, in "
+        "runs/NAME/, each with --nn-options over the preset's values; the card says which "
+        "solved the task (paper: the paper's alone; the presets: nnpolicy train --help)",
+    )
+    methods.add_argument(
         "--workers", type=int, default=2, metavar="N", help="parts at a time (1: in-process)"
     )
     methods.add_argument(
@@ -153,6 +161,7 @@ def cmd_probe(args: argparse.Namespace) -> None:
             ppo=not args.no_ppo,
             workers=args.workers,
             nn_options=json_object(args.nn_options, "--nn-options", '{"index": "hnsw"}'),
+            preset=args.preset,
             on_task=lambda task: bar.describe(task.env_id),
             on_plan=lambda jobs: bar.plan(len(jobs)),
             on_done=lambda job: bar.advance(),

@@ -169,7 +169,7 @@ def export_suite(tasks: tuple[SuiteTask, ...], out: Path, target: Path) -> Path:
 
 def suite_data(tasks: tuple[SuiteTask, ...], out: Path) -> dict[str, Any]:
     """The suite's table as plain data, from the task folders' files alone."""
-    from nnpolicy.probe.card import card_data
+    from nnpolicy.probe.card import SOLVED, card_data
 
     rows = []
     for task in tasks:
@@ -193,6 +193,21 @@ def suite_data(tasks: tuple[SuiteTask, ...], out: Path) -> dict[str, Any]:
                 "published_ppo": asdict(task.ppo),
             }
         )
+        preset = card.get("preset")
+        if preset is not None:  # only then, so a suite probed without one reads as before
+            rows[-1]["preset"] = {
+                "name": preset["name"],
+                "verdict": preset["verdict"],
+                "policies": {k: _finals(part) for k, part in preset["policies"].items()},
+                "solved": [
+                    kind
+                    for kind, part in preset["policies"].items()
+                    if part["final_success"]["mean"] >= SOLVED
+                ],
+                "paper_solved": [
+                    kind for kind in ("nn1", "nn2") if card[kind]["final_success"]["mean"] >= SOLVED
+                ],
+            }
     return {"format": SUITE_FORMAT, "tasks": rows}
 
 
@@ -209,9 +224,26 @@ POLICIES = {"nn1": "NN-1", "nn2": "NN-2", "ppo": "PPO"}
 PAIRS = (("nn1", "ppo"), ("nn2", "ppo"), ("nn1", "nn2"))
 
 
+def _preset_name(data: dict[str, Any]) -> str | None:
+    """The preset every task ran beside the paper's, or None (none, or not the same)."""
+    names = {row["preset"]["name"] if "preset" in row else None for row in data["tasks"]}
+    return names.pop() if len(names) == 1 else None
+
+
+def labels(data: dict[str, Any]) -> dict[str, str]:
+    """The suite's policies by key (``nn1@PRESET`` for a preset's), as the tables name them."""
+    found = dict(POLICIES)
+    preset = _preset_name(data)
+    if preset is not None:
+        for kind in data["tasks"][0]["preset"]["policies"]:
+            found[f"{kind}@{preset}"] = f"{POLICIES[kind]} ({preset})"
+    return found
+
+
 def suite_across(data: dict[str, Any]) -> Across | None:
     """The suite's policies compared across its tasks (rliable's IQM, probability of
-    improvement and performance profiles); PPO only where every task ran it.
+    improvement and performance profiles); PPO only where every task ran it; a preset every
+    task ran, each of its policies against the paper's of the same kind.
     """
     from nnpolicy.analysis.across_tasks import across_tasks
 
@@ -219,6 +251,14 @@ def suite_across(data: dict[str, Any]) -> Across | None:
     kinds = [k for k in POLICIES if all(row[k] is not None for row in rows)]
     finals = {k: {row["env_id"]: row[k]["per_seed_success"] for row in rows} for k in kinds}
     pairs = [pair for pair in PAIRS if set(pair) <= set(kinds)]
+    preset = _preset_name(data)
+    if preset is not None:
+        for kind in rows[0]["preset"]["policies"]:
+            key = f"{kind}@{preset}"
+            finals[key] = {
+                row["env_id"]: row["preset"]["policies"][kind]["per_seed_success"] for row in rows
+            }
+            pairs.append((key, kind))
     return across_tasks(finals, pairs, "suite-across")
 
 
@@ -233,8 +273,9 @@ def write_suite(tasks: tuple[SuiteTask, ...], out: Path) -> Path:
     text = suite_markdown(data)
     if across is not None:
         data["across"] = [record.as_dict() for record in across.records]
-        draw_across(across, POLICIES, out / ACROSS_FILE)
-        text += "\n" + across_section(across, POLICIES, ACROSS_FILE, "## Across tasks")
+        names = labels(data)
+        draw_across(across, names, out / ACROSS_FILE)
+        text += "\n" + across_section(across, names, ACROSS_FILE, "## Across tasks")
     write_json_atomic(out / "suite.json", data)
     path = out / "suite.md"
     write_text_atomic(path, text)
@@ -273,4 +314,43 @@ def suite_markdown(data: dict[str, Any]) -> str:
             f"| {best['agent']}: {best['value']:g} at {best['budget']} ({best['source']}) "
             f"| {ppo['agent']}: {ppo['value']:g} at {ppo['budget']} ({ppo['source']}) |"
         )
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + _preset_lines(data)) + "\n"
+
+
+def _preset_lines(data: dict[str, Any]) -> list[str]:
+    """The preset's table beside the paper's, and how many tasks each solved."""
+    from nnpolicy.probe.card import SOLVED
+
+    rows = [row for row in data["tasks"] if "preset" in row]
+    if not rows:
+        return []
+    names = sorted({row["preset"]["name"] for row in rows})
+    lines = [
+        "",
+        f"## With the preset{'s' if len(names) > 1 else ''} {', '.join(names)}",
+        "",
+        f"Its NN policies beside the paper's, the same budget and seeds; solved: final success "
+        f">= {SOLVED} (mean over seeds).",
+        "",
+        "| task | preset | its verdict | NN-1 | NN-2 | solved by the paper's | by the preset's |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        preset = row["preset"]
+        cells = " | ".join(_policy_cell(preset["policies"].get(kind)) for kind in ("nn1", "nn2"))
+        lines.append(
+            f"| {row['env_id']} | {preset['name']} | {preset['verdict']} | {cells} "
+            f"| {_kinds_text(preset['paper_solved'])} | {_kinds_text(preset['solved'])} |"
+        )
+    paper = sum(bool(row["preset"]["paper_solved"]) for row in rows)
+    ours = sum(bool(row["preset"]["solved"]) for row in rows)
+    lines += [
+        "",
+        f"Tasks solved by one of the paper's policies: {paper} of {len(rows)}; by one of the "
+        f"preset's: {ours} of {len(rows)}.",
+    ]
+    return lines
+
+
+def _kinds_text(kinds: list[str]) -> str:
+    return ", ".join(POLICIES[kind] for kind in kinds) or "none"

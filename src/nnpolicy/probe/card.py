@@ -31,6 +31,10 @@ What the card says, exactly:
   optimisation* when NN-1's final success (mean over seeds) is >= ``SOLVED`` (0.5); else
   *solved only closed-loop* when NN-2's is; else *not solved within the budget* (a first
   success, but neither final success reaches ``SOLVED``).
+- **With a preset** (``probe --preset NAME``), its NN-1 and NN-2 (those it is made for) get the
+  same parts and rows beside the paper's, the preset's own verdict (the rule above, with the
+  paper's policy for a kind the preset is not made for), and the card says which of the
+  policies solved the task: those whose final success (mean over seeds) is >= ``SOLVED``.
 """
 
 from __future__ import annotations
@@ -142,10 +146,11 @@ def _at(rows: list[dict[str, float]], number: int | None) -> tuple[float | None,
 
 
 def _policy_part(
-    folder: Path, settings: ProbeSettings, kind: str
+    folder: Path, settings: ProbeSettings, kind: str, preset: str | None = None
 ) -> tuple[dict[str, Any], list[list[dict[str, float]]]]:
-    runs = [_nn_rows(folder, settings, Job(kind, seed)) for seed in range(settings.seeds)]
-    sticky = [_sticky(folder, Job(kind, seed)) for seed in range(settings.seeds)]
+    seeds = range(settings.seeds)
+    runs = [_nn_rows(folder, settings, Job(kind, seed, preset)) for seed in seeds]
+    sticky = [_sticky(folder, Job(kind, seed, preset)) for seed in seeds]
     finals = [final_value(rows, "eval_success_rate") for rows in runs]
     final_returns = [final_value(rows, "eval_return_mean") for rows in runs]
     firsts = [_at(rows, _first_training_success(rows)) for rows in runs]
@@ -263,18 +268,60 @@ def _ppo_part(folder: Path, settings: ProbeSettings) -> dict[str, Any] | None:
     }
 
 
-def verdict(card: dict[str, Any]) -> str:
-    """The card's one-line verdict, by the rule of this module's docstring."""
-    found = card["random"]["successes"] > 0 or any(
-        card[kind]["first_success"]["env_steps"]["seeds"] > 0 for kind in ("nn1", "nn2")
+def _verdict(random: dict[str, Any], nn1: dict[str, Any], nn2: dict[str, Any]) -> str:
+    found = random["successes"] > 0 or any(
+        part["first_success"]["env_steps"]["seeds"] > 0 for part in (nn1, nn2)
     )
     if not found:
         return VERDICTS[0]
-    if card["nn1"]["final_success"]["mean"] >= SOLVED:
+    if nn1["final_success"]["mean"] >= SOLVED:
         return VERDICTS[1]
-    if card["nn2"]["final_success"]["mean"] >= SOLVED:
+    if nn2["final_success"]["mean"] >= SOLVED:
         return VERDICTS[2]
     return VERDICTS[3]
+
+
+def verdict(card: dict[str, Any]) -> str:
+    """The card's one-line verdict, by the rule of this module's docstring."""
+    return _verdict(card["random"], card["nn1"], card["nn2"])
+
+
+def preset_verdict(card: dict[str, Any]) -> str:
+    """The same rule for the card's preset, the paper's policy for a kind it is not made for."""
+    parts = card["preset"]["policies"]
+    return _verdict(card["random"], parts.get("nn1", card["nn1"]), parts.get("nn2", card["nn2"]))
+
+
+def _curve(runs: list[list[dict[str, float]]]) -> dict[str, list[float]]:
+    mean, low, high = curve_band(
+        [[r["eval_success_rate"] for r in rows] for rows in runs], bounds=RATE
+    )
+    steps = np.mean([[r["env_steps"] for r in rows] for rows in runs], axis=0)
+    return {
+        "env_steps": steps.tolist(),
+        "success_mean": mean.tolist(),
+        "success_low": low.tolist(),
+        "success_high": high.tolist(),
+    }
+
+
+def policies(card: dict[str, Any]) -> list[tuple[str, str, dict[str, Any]]]:
+    """The card's NN policies as (key, label, part): the paper's NN-1 and NN-2, then the
+    preset's (``nn1@PRESET``, ``NN-1 (PRESET)``).
+    """
+    found = [(kind, POLICY_LABELS[kind], card[kind]) for kind in ("nn1", "nn2")]
+    preset = card.get("preset")
+    if preset is not None:
+        found += [
+            (f"{kind}@{preset['name']}", f"{POLICY_LABELS[kind]} ({preset['name']})", part)
+            for kind, part in preset["policies"].items()
+        ]
+    return found
+
+
+def solved_by(card: dict[str, Any]) -> list[str]:
+    """The labels of the card's NN policies whose final success is >= ``SOLVED``."""
+    return [label for _, label, part in policies(card) if part["final_success"]["mean"] >= SOLVED]
 
 
 def card_data(folder: Path) -> dict[str, Any]:
@@ -286,16 +333,13 @@ def card_data(folder: Path) -> dict[str, Any]:
     curves: dict[str, Any] = {}
     for kind in ("nn1", "nn2"):
         card[kind], runs = _policy_part(folder, settings, kind)
-        mean, low, high = curve_band(
-            [[r["eval_success_rate"] for r in rows] for rows in runs], bounds=RATE
-        )
-        steps = np.mean([[r["env_steps"] for r in rows] for rows in runs], axis=0)
-        curves[kind] = {
-            "env_steps": steps.tolist(),
-            "success_mean": mean.tolist(),
-            "success_low": low.tolist(),
-            "success_high": high.tolist(),
-        }
+        curves[kind] = _curve(runs)
+    if settings.preset is not None:
+        parts, preset_curves = {}, {}
+        for kind in settings.preset_kinds:
+            parts[kind], runs = _policy_part(folder, settings, kind, settings.preset)
+            preset_curves[kind] = _curve(runs)
+        card["preset"] = {"name": settings.preset, "policies": parts, "curves": preset_curves}
     gaps = [
         a - b
         for a, b in zip(
@@ -308,6 +352,9 @@ def card_data(folder: Path) -> dict[str, Any]:
     card["ppo"] = _ppo_part(folder, settings)
     card["curves"] = curves
     card["verdict"] = verdict(card)
+    if settings.preset is not None:
+        card["preset"]["verdict"] = preset_verdict(card)
+        card["solved_by"] = solved_by(card)
     return card
 
 
@@ -363,7 +410,16 @@ def verdict_line(card: dict[str, Any]) -> str:
     if label == VERDICTS[0]:
         return f"{label} (no random, NN-1 or NN-2 episode succeeded in {budget})"
     nn1, nn2 = card["nn1"]["final_success"]["mean"], card["nn2"]["final_success"]["mean"]
-    return f"{label} (final success NN-1 {nn1:.2f}, NN-2 {nn2:.2f}; {budget})"
+    line = f"{label} (final success NN-1 {nn1:.2f}, NN-2 {nn2:.2f}; {budget})"
+    preset = card.get("preset")
+    if preset is None:
+        return line
+    finals = ", ".join(
+        f"{POLICY_LABELS[kind]} {part['final_success']['mean']:.2f}"
+        for kind, part in preset["policies"].items()
+    )
+    solved = ", ".join(card["solved_by"]) or "none"
+    return f"{line}; preset {preset['name']}: {preset['verdict']} ({finals}); solved by: {solved}"
 
 
 def card_markdown(card: dict[str, Any]) -> str:
@@ -400,10 +456,9 @@ def card_markdown(card: dict[str, Any]) -> str:
         "|---|---|---|---|",
         f"| random | {_when(r['first_success'])} | - | - |",
     ]
-    for kind in ("nn1", "nn2"):
-        p = card[kind]
+    for _, label, p in policies(card):
         lines.append(
-            f"| {POLICY_LABELS[kind]} | {_when(p['first_success'])} | {_when(p['success_50'])} "
+            f"| {label} | {_when(p['first_success'])} | {_when(p['success_50'])} "
             f"| {_when(p['success_90'])} |"
         )
     lines += [
@@ -417,10 +472,9 @@ def card_markdown(card: dict[str, Any]) -> str:
         "| method | success | return |",
         "|---|---|---|",
     ]
-    for kind in ("nn1", "nn2"):
-        p = card[kind]
+    for _, label, p in policies(card):
         lines.append(
-            f"| {POLICY_LABELS[kind]} | {interval_text(p['final_success'])} "
+            f"| {label} | {interval_text(p['final_success'])} "
             f"| {interval_text(p['final_return'])} |"
         )
     ppo = card["ppo"]
@@ -441,21 +495,19 @@ def card_markdown(card: dict[str, Any]) -> str:
         "",
         f"## Sticky actions (final policies, {s['sticky_episodes']} episodes each)",
         "",
-        "| p | NN-1 | NN-2 |",
-        "|---|---|---|",
+        "| p | " + " | ".join(label for _, label, _ in policies(card)) + " |",
+        "|---" * (1 + len(policies(card))) + "|",
     ]
-    for one, two in zip(card["nn1"]["sticky"], card["nn2"]["sticky"], strict=True):
-        lines.append(
-            f"| {one['sticky']:g} | {interval_text(one['success'])} "
-            f"| {interval_text(two['success'])} |"
-        )
+    for levels in zip(*(p["sticky"] for _, _, p in policies(card)), strict=True):
+        cells = " | ".join(interval_text(level["success"]) for level in levels)
+        lines.append(f"| {levels[0]['sticky']:g} | {cells} |")
     lines += [
         "",
         "## Verdict rule",
         "",
         f"In this order: *{VERDICTS[0]}* when no random, NN-1 or NN-2 exploring episode of any "
         f"seed succeeded; *{VERDICTS[1]}* when NN-1's final success (mean over seeds) is >= "
-        f"{SOLVED}; *{VERDICTS[2]}* when NN-2's is; else *{VERDICTS[3]}*.",
+        f"{SOLVED}; *{VERDICTS[2]}* when NN-2's is; else *{VERDICTS[3]}*." + _preset_rule(card),
         "",
         "![evaluation success against experience, and under sticky actions](card.png)",
         "",
@@ -463,20 +515,38 @@ def card_markdown(card: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _preset_rule(card: dict[str, Any]) -> str:
+    preset = card.get("preset")
+    if preset is None:
+        return ""
+    return (
+        f" The preset {preset['name']}'s verdict follows the same rule with its policies (the "
+        "paper's for a kind it is not made for); *solved by* lists the policies whose final "
+        f"success is >= {SOLVED}."
+    )
+
+
 def plot_card(card: dict[str, Any], out: Path) -> Path:
     """Evaluation success against experience (left) and under sticky actions (right)."""
     figure = Figure(figsize=(10.0, 4.0))
     left, right = figure.subplots(1, 2)
     colours = {"nn1": "tab:blue", "nn2": "tab:orange"}
-    for kind in ("nn1", "nn2"):
-        curve = card["curves"][kind]
+    preset = card.get("preset")
+    drawn = [(kind, "-", POLICY_LABELS[kind], card["curves"][kind]) for kind in ("nn1", "nn2")]
+    if preset is not None:  # the preset's policies dashed, in their kind's colour
+        drawn += [
+            (kind, "--", f"{POLICY_LABELS[kind]} ({preset['name']})", curve)
+            for kind, curve in preset["curves"].items()
+        ]
+    for kind, style, label, curve in drawn:
         left.plot(
             curve["env_steps"],
             curve["success_mean"],
             marker="o",
             markersize=3,
+            linestyle=style,
             color=colours[kind],
-            label=POLICY_LABELS[kind],
+            label=label,
         )
         left.fill_between(
             curve["env_steps"],
@@ -503,8 +573,15 @@ def plot_card(card: dict[str, Any], out: Path) -> Path:
     left.grid(alpha=0.3)
     left.legend(fontsize=8)
     left.set_title(card["settings"]["env_id"], fontsize=9)
-    for offset, kind in ((-0.005, "nn1"), (0.005, "nn2")):
-        levels = card[kind]["sticky"]
+    shown = [(kind, "-", POLICY_LABELS[kind], card[kind]) for kind in ("nn1", "nn2")]
+    if preset is not None:
+        shown += [
+            (kind, "--", f"{POLICY_LABELS[kind]} ({preset['name']})", part)
+            for kind, part in preset["policies"].items()
+        ]
+    offsets = np.linspace(-0.005, 0.005, len(shown))
+    for offset, (kind, style, label, part) in zip(offsets, shown, strict=True):
+        levels = part["sticky"]
         xs = [level["sticky"] + offset for level in levels]
         means = [level["success"]["mean"] for level in levels]
         errors = [
@@ -512,7 +589,7 @@ def plot_card(card: dict[str, Any], out: Path) -> Path:
             [level["success"]["high"] - level["success"]["mean"] for level in levels],
         ]
         right.errorbar(
-            xs, means, yerr=errors, marker="o", color=colours[kind], label=POLICY_LABELS[kind]
+            xs, means, yerr=errors, marker="o", linestyle=style, color=colours[kind], label=label
         )
     right.set_xlabel("sticky-action probability p")
     right.set_ylabel("success rate of the final policy")

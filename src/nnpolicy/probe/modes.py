@@ -69,9 +69,9 @@ def probe_or_export(
     ``export``, copy the finished probe (or suite) in ``out`` there instead, running nothing.
 
     ``settings`` are ``probe``'s budget, seeds, iterations, eval_episodes, sticky_episodes,
-    ppo, workers and nn_options. A suite sets each task, its threshold and its success itself,
-    so ``env_id``, ``threshold``, ``success`` other than ``return`` and ``env_kwargs`` are
-    refused with one.
+    ppo, workers, nn_options and preset. A suite sets each task, its threshold and its success
+    itself, so ``env_id``, ``threshold``, ``success`` other than ``return`` and ``env_kwargs``
+    are refused with one.
     """
     if suite is not None:
         tasks = suite_tasks(suite)

@@ -7,6 +7,7 @@ Layout of a probe folder::
     runs/nn1/seed0/              an NN-1 run folder (``nnpolicy train``'s), with sticky.json
     runs/nn2/seed0/              the same for NN-2
     runs/ppo/seed0/result.json   Stable-Baselines3 PPO at the same budget (nnpolicy[baselines])
+    runs/PRESET/nn1/seed0/       with a preset: its NN-1 (and NN-2) beside the paper's
     card.md, card.json, card.png the difficulty card, written from the files above alone
 
 Every part is written whole or resumed: the NN runs are run folders (checkpointed every
@@ -31,6 +32,7 @@ from nnpolicy.experiments.paper_runs import STICKY_LEVELS
 from nnpolicy.files import LOCK_FILE, locked, write_json_atomic
 from nnpolicy.policies.config import NNConfig
 from nnpolicy.policies.options import SUCCESS_SIGNALS
+from nnpolicy.policies.presets import PAPER, PRESETS, preset_named
 from nnpolicy.validation import BIG, POSITIVE, Field, check_fields, check_value
 
 PROBE_FILE = "probe.json"
@@ -76,11 +78,25 @@ class ProbeSettings:
     nn_options: dict[str, Any] = field(default_factory=dict)
     """``NNConfig`` fields that NN-1 and NN-2 both take (``index``, ``history``, ...); the
     paper's defaults for the rest. Random exploration keeps uniform random actions."""
+    preset: str | None = None
+    """A preset (``nnpolicy.policies.presets``) whose NN-1 and NN-2, those of the two it is
+    made for, run beside the paper's (in ``runs/PRESET/``); None: the paper's alone."""
 
-    def config(self, seed: int, options: bool = True) -> NNConfig:
-        """The NN config of one seed: the paper's defaults, then ``nn_options`` (``options``)."""
+    @property
+    def preset_kinds(self) -> tuple[str, ...]:
+        """The NN kinds the preset runs (none without one)."""
+        if self.preset is None:
+            return ()
+        made_for = preset_named(self.preset).policy
+        return tuple(kind for kind in ("nn1", "nn2") if made_for in (None, kind))
+
+    def config(self, seed: int, options: bool = True, preset: str | None = None) -> NNConfig:
+        """The NN config of one seed: the paper's defaults, then ``preset``'s options, then
+        ``nn_options`` (``options``), which override the preset's as explicit flags do.
+        """
+        chosen = {} if preset is None else dict(preset_named(preset).options)
         return NNConfig().with_options(
-            **(self.nn_options if options else {}),
+            **{**chosen, **(self.nn_options if options else {})},
             threshold=1.0 if self.threshold is None else self.threshold,
             success=self.success,
             train_episodes=self.train_episodes,
@@ -90,12 +106,14 @@ class ProbeSettings:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain data for ``probe.json`` (``nn_options`` only when set, so a probe written
-        before them reads and writes the same).
+        """Plain data for ``probe.json`` (``nn_options`` and ``preset`` only when set, so a
+        probe written before them reads and writes the same).
         """
         data = {"format": PROBE_FORMAT, **dataclasses.asdict(self)}
         if not self.nn_options:
             del data["nn_options"]
+        if self.preset is None:
+            del data["preset"]
         return data
 
     @classmethod
@@ -104,6 +122,11 @@ class ProbeSettings:
         if not isinstance(data, dict) or data.get("format") != PROBE_FORMAT:
             raise NNPolicyError(f"{where} is not an nnpolicy probe file")
         check_fields(data, SETTINGS_FIELDS, str(where))
+        if data.get("preset") is not None and data["preset"] not in PRESETS:
+            raise NNPolicyError(
+                f"{where}: preset {data['preset']!r} is none of this installation's "
+                f"({', '.join(PRESETS)})"
+            )
         names = {f.name for f in dataclasses.fields(cls)}
         return cls(**{name: data[name] for name in names if name in data})
 
@@ -123,6 +146,7 @@ SETTINGS_FIELDS = {
     "env_kwargs": Field("dict"),
     "train_steps": Field("int", minimum=1, maximum=BIG, optional=True),
     "nn_options": Field("dict", optional=True),
+    "preset": Field("str", optional=True),
 }
 PROBE_OWNED = {
     "threshold": "--threshold",
@@ -149,6 +173,7 @@ COMPARED = (
     "env_kwargs",
     "train_steps",
     "nn_options",
+    "preset",
 )
 """The settings a probe folder's runs depend on: a later probe of the folder must agree on
 them (it may ask for more or fewer seeds, and for PPO or not)."""
@@ -156,15 +181,18 @@ them (it may ask for more or fewer seeds, and for PPO or not)."""
 
 @dataclass(frozen=True)
 class Job:
-    """One part of a probe: a method on one seed, in its own folder under ``runs/``."""
+    """One part of a probe: a method on one seed (under a preset), in its own folder."""
 
     kind: str
     seed: int
+    preset: str | None = None
+    """The preset of an NN run beside the paper's; None: the paper's own."""
 
     @property
     def name(self) -> str:
         """Its folder, relative to the probe folder."""
-        return f"runs/{self.kind}/seed{self.seed}"
+        under = "runs" if self.preset is None else f"runs/{self.preset}"
+        return f"{under}/{self.kind}/seed{self.seed}"
 
 
 def baselines_installed() -> bool:
@@ -187,6 +215,7 @@ def plan_probe(
     ppo: bool = True,
     env_kwargs: dict[str, Any] | None = None,
     nn_options: dict[str, Any] | None = None,
+    preset: str | None = None,
 ) -> ProbeSettings:
     """Check a probe's arguments against the task and derive its settings (writes nothing).
 
@@ -194,7 +223,8 @@ def plan_probe(
     or info with one; a task the NN policies cannot drive (a discrete action space, say); with
     success info, a task whose steps give no ``info["is_success"]``; a budget smaller than
     one episode per iteration; ``nn_options`` that are not ``NNConfig`` fields, break their
-    rules, or name a field the probe sets itself (``PROBE_OWNED``).
+    rules, or name a field the probe sets itself (``PROBE_OWNED``); an unknown ``preset``
+    (``paper`` is the paper's alone, as None).
     """
     from nnpolicy.rollout.make import check_success_info, horizon, make_env
 
@@ -219,6 +249,8 @@ def plan_probe(
     ):
         check_value(value, rule, name)
     options = _checked_options(nn_options)
+    if preset is not None:
+        preset = None if preset_named(preset).name == PAPER else preset
     kwargs = dict(env_kwargs or {})
     env = make_env(env_id, kwargs)
     steps = horizon(env, 1)
@@ -247,9 +279,12 @@ def plan_probe(
         env_kwargs=kwargs,
         train_steps=per_iteration,
         nn_options=options,
+        preset=preset,
     )
     try:
         config = settings.config(0)
+        if preset is not None:
+            settings.config(0, preset=preset)
     except NNPolicyError as error:
         raise NNPolicyError(f"--nn-options: {error}".replace("NNConfig: ", "")) from None
     for group, other in (("nn2", "NN-2"), ("nn1", "NN-1")):
@@ -298,9 +333,16 @@ def read_settings(folder: Path) -> ProbeSettings:
 
 
 def jobs(settings: ProbeSettings) -> list[Job]:
-    """Every part of the probe, seed by seed."""
+    """Every part of the probe, seed by seed: the paper's, then the preset's NN runs."""
     kinds = [kind for kind in KINDS if kind != "ppo" or settings.ppo]
-    return [Job(kind, seed) for seed in range(settings.seeds) for kind in kinds]
+    return [
+        job
+        for seed in range(settings.seeds)
+        for job in (
+            *(Job(kind, seed) for kind in kinds),
+            *(Job(kind, seed, settings.preset) for kind in settings.preset_kinds),
+        )
+    ]
 
 
 def _check_folder(out: Path, settings: ProbeSettings) -> None:
@@ -341,11 +383,11 @@ def request(settings: ProbeSettings, job: Job) -> Any:
         name=job.name,
         experiment="probe",
         task=settings.env_id,
-        variant=job.kind,
+        variant=job.kind if job.preset is None else f"{job.preset}/{job.kind}",
         seed=job.seed,
         env_id=settings.env_id,
         policy=job.kind,
-        config=settings.config(job.seed),
+        config=settings.config(job.seed, preset=job.preset),
         iterations=settings.iterations if job.kind != "ppo" else 0,
         env_kwargs=settings.env_kwargs,
         sticky=STICKY_LEVELS if job.kind != "ppo" else (),
@@ -404,10 +446,12 @@ def run_random(settings: ProbeSettings, seed: int, folder: Path) -> None:
     )
 
 
-def run_job(settings_data: dict[str, Any], kind: str, seed: int, folder: str) -> str:
+def run_job(
+    settings_data: dict[str, Any], kind: str, seed: int, folder: str, preset: str | None = None
+) -> str:
     """Do one job (in a worker, or in this process): its files appear in ``folder``."""
     settings = ProbeSettings.from_dict(settings_data, Path(folder))
-    job = Job(kind, seed)
+    job = Job(kind, seed, preset)
     if kind == "random":
         from nnpolicy.experiments.backends import limit_threads
 
@@ -437,6 +481,7 @@ def probe(
     ray_address: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     nn_options: dict[str, Any] | None = None,
+    preset: str | None = None,
     on_plan: Callable[[list[Job]], None] | None = None,
     on_done: Callable[[Job], None] | None = None,
 ) -> Path:
@@ -447,7 +492,9 @@ def probe(
     iterations, ``eval_episodes`` evaluation episodes after each), the final NN policies under
     sticky actions (``STICKY_LEVELS``, ``sticky_episodes`` episodes each), and with ``ppo``
     and Stable-Baselines3 installed PPO for ``budget`` steps. ``nn_options`` (``NNConfig``
-    fields, ``ProbeSettings.nn_options``) change NN-1 and NN-2. Parts already done in ``out``
+    fields, ``ProbeSettings.nn_options``) change NN-1 and NN-2. With ``preset`` (a name of
+    ``nnpolicy.policies.presets``), that preset's NN-1 and NN-2 (those it is made for) run
+    beside the paper's, ``nn_options`` overriding its values. Parts already done in ``out``
     are kept, unfinished NN runs resumed. ``workers`` parts run at a time (1: in this
     process), on ``backend`` at ``ray_address`` as every sweep's
     (``nnpolicy.experiments.backends.schedule``). Then writes the card
@@ -469,6 +516,7 @@ def probe(
         ppo=ppo,
         env_kwargs=env_kwargs,
         nn_options=nn_options,
+        preset=preset,
     )
     _check_folder(out, settings)
     out.mkdir(parents=True, exist_ok=True)
@@ -482,7 +530,7 @@ def probe(
         schedule(
             planned,
             run_job,
-            lambda job: (data, job.kind, job.seed, str(out / job.name)),
+            lambda job: (data, job.kind, job.seed, str(out / job.name), job.preset),
             done=lambda job: is_done(settings, job, out / job.name),
             workers=workers,
             backend=backend,
