@@ -41,14 +41,7 @@ def baseline_pairs(results: Path = RESULTS) -> list[tuple[RunRequest, Path]]:
             stored = RunSpec.from_dict(
                 json.loads((folder / "config.json").read_text()), folder / "config.json"
             )
-            asked = RunSpec(
-                request.env_id,
-                request.policy,
-                request.config,
-                request.iterations,
-                request.env_kwargs,
-            )
-            if stored != asked:
+            if stored != request.spec():
                 raise NNPolicyError(f"{folder} is not the run {request.name} asks for")
             pairs.append((request, folder))
     return pairs

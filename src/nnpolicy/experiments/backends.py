@@ -20,7 +20,6 @@ from nnpolicy.experiments.paper_runs import RunRequest
 from nnpolicy.experiments.parametric import read_result, train_ppo
 from nnpolicy.experiments.run_folder import (
     CHECKPOINT,
-    RunSpec,
     continue_training,
     has_checkpoint,
     is_finished,
@@ -79,9 +78,7 @@ def execute(request: RunRequest, folder: str) -> str:
             path,
         )
         return request.name
-    spec = RunSpec(
-        request.env_id, request.policy, request.config, request.iterations, request.env_kwargs
-    )
+    spec = request.spec()
     resume = (path / "config.json").is_file()
     with open_run(path, spec, resume=resume, force=False) as run:
         if run.policy.iterations_done < run.spec.iterations:

@@ -13,13 +13,16 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from nnpolicy.envs.registry import TASKS, TASKS_BY_NAME
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import beyond, selection
 from nnpolicy.policies import NNConfig
 from nnpolicy.validation import COUNT, POSITIVE, Field, field_problems
+
+if TYPE_CHECKING:
+    from nnpolicy.experiments.run_folder import RunSpec
 
 EXPERIMENTS = ("fig2", "fig3", "fig4", "table1", "beyond", "selection")
 PAPER_EXPERIMENTS = EXPERIMENTS[:4]
@@ -241,6 +244,14 @@ class RunRequest:
     ppo_steps: int = 0
     search_check: bool = False
     """Evaluate the final policy again with exact search over the same keys (``search.json``)."""
+
+    def spec(self) -> RunSpec:
+        """The run folder's spec (``run_folder.RunSpec``) of an NN run: what its
+        ``config.json`` holds.
+        """
+        from nnpolicy.experiments.run_folder import RunSpec
+
+        return RunSpec(self.env_id, self.policy, self.config, self.iterations, self.env_kwargs)
 
     @property
     def cost(self) -> float:
