@@ -181,3 +181,43 @@ def test_nothing_is_chosen_while_a_run_is_missing(tmp_path):
     assert gathered.finished == 50 and gathered.planned == 270
     assert gathered.chosen == {"nn1": None, "nn2": None}
     assert all(c.qualifies is None for s in gathered.settings.values() for c in s)
+
+
+def test_a_candidate_ruled_out_on_a_complete_task_needs_no_more_runs():
+    """Once both it and the paper's have every seed on a task whose paired interval reaches
+    below -0.03, a candidate is out whatever its missing tasks give; the choice is then made
+    among the others, and not before each of them is complete or out."""
+    from nnpolicy.analysis import selection_records as sr
+
+    labels = [t.label for t in sr.tasks()]
+    seeds = list(selection.SEEDS)
+    noise = [0.0, 0.02, -0.01, 0.01, -0.02]
+
+    def setting(preset, shift, tasks_done):
+        finals = {
+            task: {seed: 0.5 + shift.get(task, 0.1) + noise[seed] for seed in seeds}
+            for task in tasks_done
+        }
+        return sr.Setting(preset, "nn2", finals)
+
+    def decide(*candidates):
+        paper = sr.Setting(PAPER, "nn2", {t: {s: 0.5 + noise[s] for s in seeds} for t in labels})
+        found = [paper, *candidates]
+        for one in found[1:]:
+            sr.compare(one, paper)
+        return sr._choice(found)
+
+    worse = setting("a", {labels[0]: -0.2}, labels[:1])  # out on its one complete task
+    better = setting("b", {}, labels)  # +0.1 everywhere, every run in
+    assert decide(worse, better) == "b"
+    assert worse.qualifies is False and worse.missing == labels[1:]
+    assert better.qualifies is True
+    undecided = setting("c", {}, labels[:3])  # no worse where it ran, runs missing
+    assert decide(setting("a", {labels[0]: -0.2}, labels[:1]), undecided) is None
+    assert undecided.qualifies is None
+    # a task with seeds missing does not rule out, however wide its interval
+    partial = sr.Setting("d", "nn2", {labels[0]: {0: 0.0, 1: 1.0}})
+    decide(partial)
+    assert partial.differences[labels[0]].ci_low < -1 and partial.qualifies is None
+    # no candidate left in: the paper's stays
+    assert decide(setting("a", {labels[0]: -0.2}, labels[:1])) == PAPER

@@ -9,7 +9,14 @@ import pytest
 from nnpolicy.cli import main
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.policies import NNConfig
-from nnpolicy.policies.presets import CANDIDATES, PAPER, PRESETS, preset_named
+from nnpolicy.policies.presets import (
+    CANDIDATES,
+    PAPER,
+    PRESETS,
+    RECOMMENDED,
+    RECOMMENDED_NAME,
+    preset_named,
+)
 
 PROTOCOL = Path(__file__).resolve().parents[2] / "docs" / "results" / "recommended" / "protocol.md"
 TINY = ["--env", "nnpolicy/PointMass-v0", "--train-episodes", "10", "--eval-episodes", "10"]
@@ -47,7 +54,7 @@ def test_an_explicit_option_overrides_the_presets_value():
 def test_an_unknown_preset_is_refused_naming_the_known_ones():
     with pytest.raises(NNPolicyError, match="unknown preset 'best'; known presets: paper, "):
         preset_named("best")
-    assert set(PRESETS) == {PAPER, *(p.name for p in CANDIDATES)}
+    assert set(PRESETS) == {PAPER, RECOMMENDED_NAME, *(p.name for p in CANDIDATES)}
 
 
 def test_train_records_the_preset_and_lets_a_flag_override_it(tmp_path, capsys):
@@ -78,8 +85,15 @@ def test_a_run_without_a_preset_records_none(tmp_path):
 @pytest.mark.parametrize(
     ("flags", "message"),
     [
-        (["--preset", "best"], "unknown preset 'best'; known presets: paper, nn1-reliable"),
+        (
+            ["--preset", "best"],
+            "unknown preset 'best'; known presets: paper, recommended, nn1-reliable",
+        ),
         (["--preset", "nn2-std"], "preset nn2-std is one of NN-2's; for NN-1 choose one of"),
+        (
+            ["--preset", "recommended", "--policy", "nn2"],
+            "preset recommended is one of NN-1's (NN-2's is not chosen yet: docs/results/",
+        ),
     ],
 )
 def test_train_refuses_a_bad_preset_in_one_line(tmp_path, capsys, flags, message):
@@ -87,3 +101,18 @@ def test_train_refuses_a_bad_preset_in_one_line(tmp_path, capsys, flags, message
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert not (tmp_path / "run").exists()
+
+
+def test_the_recommended_preset_is_the_selections_choice_per_policy():
+    """NN-1's is the paper's (the selection ruled every candidate out); NN-2's is not chosen
+    yet, so the preset is refused for NN-2 with the reason."""
+    assert RECOMMENDED == {"nn1": PAPER}
+    report = (PROTOCOL.parent / "selection" / "report.md").read_text()
+    assert "**NN-1: no candidate qualifies; the paper's NN-1 stays the recommendation.**" in report
+    assert "**NN-2: not decided.**" in report
+    assert NNConfig.preset(RECOMMENDED_NAME, "nn1") == NNConfig()
+    with pytest.raises(NNPolicyError, match="NN-2's is not chosen yet"):
+        NNConfig.preset(RECOMMENDED_NAME, "nn2")
+    with pytest.raises(NNPolicyError, match="name the policy"):
+        NNConfig.preset(RECOMMENDED_NAME)
+    assert "NN-1 the paper's (NN-2 not chosen yet)" in preset_named(RECOMMENDED_NAME).summary

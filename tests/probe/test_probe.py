@@ -312,6 +312,7 @@ BAD = [
     (["--env", POINT, "--threshold", "1", "--nn-options", '{"index": "x"}'], "--nn-options: in"),
     (["--env", POINT, "--threshold", "1", "--nn-options", '{"neighbours": 3}'], "to NN-2 only"),
     (["--env", POINT, "--threshold", "1", "--nn-options", '{"choose": "reliable"}'], "NN-1 only"),
+    (["--env", POINT, "--threshold", "1", "--preset", "recommended"], "changes neither NN-1 nor"),
 ]
 
 

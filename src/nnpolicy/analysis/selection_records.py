@@ -5,8 +5,12 @@ Per policy, each candidate preset beside the paper's variant on every task of th
 from the paper's paired by seed, and the protocol's criterion. A candidate **qualifies** when
 on every task the lower end of the 95% t-interval of that difference is above ``-MARGIN``; of
 those that qualify, the one with the highest interquartile mean of final success over the tasks
-(rliable) is chosen, and when none does the paper's variant stays. Nothing is chosen while a
-run of the policy is missing.
+(rliable) is chosen, and when none does the paper's variant stays.
+
+A task rules a candidate out only once both it and the paper's variant have every selection
+seed there, and then whatever its other tasks give: so a policy's choice is made as soon as
+every candidate is either ruled out or has all its runs, the same choice all the runs would
+give. Until then nothing is chosen.
 """
 
 from __future__ import annotations
@@ -65,6 +69,9 @@ class Setting:
     policy: str
     finals: dict[str, dict[int, float]]
     """Per task label, each finished seed's final success."""
+    seeds: tuple[int, ...] = field(default_factory=lambda: tuple(selection.SEEDS))
+    """The seeds it runs on (the selection's; the confirmation's are others)."""
+    experiment: str = "selection"
     final: dict[str, Record] = field(default_factory=dict)
     """Per task label, the final success over the finished seeds."""
     differences: dict[str, Record] = field(default_factory=dict)
@@ -77,21 +84,34 @@ class Setting:
     @property
     def missing(self) -> list[str]:
         """The tasks lacking a selection seed."""
-        return [
-            t.label for t in tasks() if len(self.finals.get(t.label, {})) < len(selection.SEEDS)
-        ]
+        return [t.label for t in tasks() if len(self.finals.get(t.label, {})) < len(self.seeds)]
 
     @property
     def ruled_out_by(self) -> list[str]:
-        """The tasks where the paired interval reaches below ``-MARGIN``."""
-        return [task for task, d in self.differences.items() if d.ci_low <= -MARGIN]
+        """The tasks, each with every seed of both, where the paired interval reaches below
+        ``-MARGIN``.
+        """
+        return [
+            task
+            for task, d in self.differences.items()
+            if d.seeds == len(self.seeds) and d.ci_low <= -MARGIN
+        ]
 
     @property
     def qualifies(self) -> bool | None:
-        """Whether the criterion admits it; None while a run is missing."""
-        if self.preset == PAPER or self.missing:
+        """Whether the criterion admits it: False once a task rules it out, True once every
+        task is compared on every seed and none does; None until then (and for the paper's).
+        """
+        if self.preset == PAPER:
             return None
-        return not self.ruled_out_by
+        if self.ruled_out_by:
+            return False
+        compared = [
+            t
+            for t in tasks()
+            if (d := self.differences.get(t.label)) and d.seeds == len(self.seeds)
+        ]
+        return True if len(compared) == len(tasks()) else None
 
 
 @dataclass
@@ -124,23 +144,34 @@ def gather(sweep: Sweep) -> Selection | None:
         presets = [s.preset for s in selection.SETTINGS if s.policy == policy]
         ordered = list(dict.fromkeys(presets))
         found = [
-            _setting(sweep, policy, preset, by_setting.get((policy, preset), []))
+            setting_of(sweep, policy, preset, by_setting.get((policy, preset), []))
             for preset in ordered
         ]
         paper = found[0]
         for one in found:
-            one.final = _final_records(one)
+            one.final = final_records(one)
             records += list(one.final.values())
         for one in found[1:]:
-            _compare(one, paper)
-            records += _comparison_records(one)
-        records += _comparison_records(paper)  # its IQM, once the candidates' are computed
+            compare(one, paper)
+            records += comparison_records(one)
+        records += comparison_records(paper)  # its IQM, once the candidates' are computed
         settings[policy] = found
         chosen[policy] = _choice(found)
     return Selection(settings, chosen, len(finished), len(planned), records)
 
 
-def _setting(sweep: Sweep, policy: str, preset: str, requests: list[RunRequest]) -> Setting:
+def setting_of(
+    sweep: Sweep,
+    policy: str,
+    preset: str,
+    requests: list[RunRequest],
+    seeds: tuple[int, ...] | None = None,
+    experiment: str = "selection",
+) -> Setting:
+    """One setting's final success per task and seed, from its finished ``requests`` (on
+    ``seeds``, the selection's unless given).
+    """
+    seeds = tuple(selection.SEEDS) if seeds is None else seeds
     finals: dict[str, dict[int, float]] = {}
     for request in sorted(requests, key=lambda r: r.seed):
         row = request.name.split("/")[1]
@@ -150,10 +181,10 @@ def _setting(sweep: Sweep, policy: str, preset: str, requests: list[RunRequest])
         rates = sweep.sticky_rates(request)
         if rates is not None and STICKY_LEVEL in rates:
             finals.setdefault(Task(row, True).label, {})[request.seed] = rates[STICKY_LEVEL]
-    return Setting(preset, policy, finals)
+    return Setting(preset, policy, finals, seeds, experiment)
 
 
-def _compare(one: Setting, paper: Setting) -> None:
+def compare(one: Setting, paper: Setting) -> None:
     """Fill ``one``'s paired differences from ``paper`` and, when both are whole, its
     aggregates across the tasks.
     """
@@ -164,7 +195,7 @@ def _compare(one: Setting, paper: Setting) -> None:
             values = [mine[seed] - theirs[seed] for seed in common]
             mean, low, high = mean_ci(values)
             one.differences[task.label] = Record(
-                "selection",
+                one.experiment,
                 task.label,
                 one.preset,
                 f"{one.policy}: {one.preset}",
@@ -186,7 +217,7 @@ def _compare(one: Setting, paper: Setting) -> None:
 def _matrix(one: Setting) -> np.ndarray:
     """Runs x tasks: each selection seed's final success on each task."""
     return np.array(
-        [[one.finals[t.label][seed] for t in tasks()] for seed in selection.SEEDS], dtype=float
+        [[one.finals[t.label][seed] for t in tasks()] for seed in one.seeds], dtype=float
     )
 
 
@@ -200,14 +231,15 @@ def _choice(found: list[Setting]) -> str | None:
     return max(qualified, key=lambda c: c.iqm.value if c.iqm else -1.0).preset
 
 
-def _final_records(one: Setting) -> dict[str, Record]:
+def final_records(one: Setting) -> dict[str, Record]:
+    """Per task, the setting's final success over its finished seeds."""
     records = {}
     for task in tasks():
         values = list(one.finals.get(task.label, {}).values())
         if values:
             mean, low, high = mean_ci(values, bounds=RATE)
             records[task.label] = Record(
-                "selection",
+                one.experiment,
                 task.label,
                 one.preset,
                 f"{one.policy}: {one.preset}",
@@ -220,14 +252,15 @@ def _final_records(one: Setting) -> dict[str, Record]:
     return records
 
 
-def _comparison_records(one: Setting) -> list[Record]:
+def comparison_records(one: Setting) -> list[Record]:
+    """Its paired differences and, once computed, its aggregates across the tasks."""
     records = list(one.differences.values())
     aggregated = (("iqm_final_success", one.iqm), ("probability_of_improvement", one.improvement))
     for metric, estimate in aggregated:
         if estimate is not None:
             records.append(
                 Record(
-                    "selection",
+                    one.experiment,
                     f"{len(tasks())} tasks",
                     one.preset,
                     f"{one.policy}: {one.preset}",
@@ -235,7 +268,7 @@ def _comparison_records(one: Setting) -> list[Record]:
                     estimate.value,
                     estimate.low,
                     estimate.high,
-                    len(selection.SEEDS),
+                    len(one.seeds),
                 )
             )
     return records

@@ -95,17 +95,42 @@ def _verdict(one: Setting) -> str:
         return f"runs missing on {count} task" + ("s" if count > 1 else "")
     if one.qualifies:
         return "qualifies"
-    return "ruled out by " + ", ".join(one.ruled_out_by)
+    # the protocol's promise: say where the interval's width, not a worse mean, rules it out
+    reasons = [
+        f"{task}" + (" (a mean no worse)" if one.differences[task].mean >= 0 else "")
+        for task in one.ruled_out_by
+    ]
+    return "ruled out by " + ", ".join(reasons)
 
 
 def _choice_line(name: str, settings: list[Setting], chosen: str | None) -> str:
     if chosen is None:
-        missing = sum(1 for one in settings for _ in one.missing)
+        open_ = [one for one in settings[1:] if one.qualifies is None]
+        missing = sum(len(one.missing) for one in open_)
         return (
-            f"**{name}: not decided.** {missing} (setting, task) pairs still lack a run; the "
-            "criterion is applied once every run is in."
+            f"**{name}: not decided.** {len(open_)} candidate"
+            + (" is" if len(open_) == 1 else "s are")
+            + f" neither ruled out nor complete ({missing} (setting, task) pairs lack a run); "
+            "the choice is made once every candidate is one or the other."
         )
     if chosen == PAPER:
-        return f"**{name}: no candidate qualifies; the paper's {name} stays the recommendation.**"
-    best = next(one for one in settings if one.preset == chosen)
-    return f"**{name}: {chosen} is chosen** (interquartile mean {_estimate(best.iqm)})."
+        line = f"**{name}: no candidate qualifies; the paper's {name} stays the recommendation.**"
+    else:
+        best = next(one for one in settings if one.preset == chosen)
+        line = f"**{name}: {chosen} is chosen** (interquartile mean {_estimate(best.iqm)})."
+    width = sum(
+        one.differences[task].mean >= 0 for one in settings[1:] for task in one.ruled_out_by
+    )
+    if width:
+        line += (
+            f" {width} of the rulings above come with a mean no worse than the paper's (marked): "
+            f"there the interval over {len(SEEDS)} seeds is too wide to show the candidate no "
+            f"more than {MARGIN:g} worse, and the protocol's bound is kept, not relaxed."
+        )
+    skipped = sum(len(one.missing) for one in settings[1:] if one.qualifies is False)
+    if skipped:
+        line += (
+            f" {skipped} (setting, task) pairs of ruled-out candidates have no runs: no result "
+            "there could change the choice."
+        )
+    return line

@@ -44,8 +44,8 @@ def cmd_train(args: argparse.Namespace) -> None:
         require()  # the extra, before any work
     given = {name: getattr(args, name) for name in args.defaults if hasattr(args, name)}
     preset = preset_named({**args.defaults, **given}["preset"])
-    preset.check_policy({**args.defaults, **given}["policy"])
-    values = {**args.defaults, **preset.options, **given}  # an explicit flag beats the preset
+    preset_options = preset.options_for({**args.defaults, **given}["policy"])
+    values = {**args.defaults, **preset_options, **given}  # an explicit flag beats the preset
     config = NNConfig().with_options(**{name: values[name] for name in NNConfig.option_names()})
     env_kwargs = _env_kwargs(values["env_kwargs"])
     prepare = None
@@ -62,7 +62,7 @@ def cmd_train(args: argparse.Namespace) -> None:
     spec = RunSpec(env_id, values["policy"], config, values["iterations"], env_kwargs, named)
     explicit = {"env_id", *given} - {"iterations"}  # --env (or --dataset) is always given
     if named is not None:  # a preset named on purpose names its options on purpose
-        explicit |= set(preset.options)
+        explicit |= set(preset_options)
     with open_run(
         folder, spec, resume=args.resume, force=args.force, explicit=explicit, prepare=prepare
     ) as run:

@@ -75,7 +75,7 @@ class Setting:
     def overrides(self) -> dict[str, Any]:
         """``NNConfig`` options by flag name: the preset's, then the row's protocol."""
         protocol = {**self.row.protocol, **(self.row.nn2_protocol if self.policy == "nn2" else {})}
-        return {**PRESETS[self.preset].options, **protocol}
+        return {**PRESETS[self.preset].options_for(self.policy), **protocol}
 
     def run_name(self, seed: int) -> str:
         """The run's folder under ``runs/``."""

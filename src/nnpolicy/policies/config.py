@@ -295,12 +295,20 @@ class NNConfig:
         """The preset ``name`` (``nnpolicy.policies.presets``), with ``options`` (by flag name)
         overriding its values: ``NNConfig.preset("nn2-std", "nn2", seed=3)``.
 
-        ``policy`` (nn1 or nn2), when given, must be a kind the preset is made for.
+        ``policy`` (nn1 or nn2), when given, must be a kind the preset is made for; a preset
+        whose options differ between the kinds (``recommended``) needs it.
         """
         found = preset_named(name)
-        if policy is not None:
-            found.check_policy(policy)
-        return cls().with_options(**{**found.options, **options})
+        if policy is None:
+            if found.per_policy is not None:
+                raise NNPolicyError(
+                    f"preset {found.name} differs between NN-1 and NN-2: name the policy, "
+                    f'NNConfig.preset("{found.name}", "nn1")'
+                )
+            chosen = dict(found.options)
+        else:
+            chosen = found.options_for(policy)
+        return cls().with_options(**{**chosen, **options})
 
     @classmethod
     def option_names(cls) -> list[str]:

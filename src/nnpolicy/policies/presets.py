@@ -2,10 +2,11 @@
 
 A preset is a set of options by their flag names (``NNConfig.with_options``'s vocabulary) for
 NN-1, NN-2 or both; an option given explicitly overrides the preset's value. ``paper`` is the
-paper's method, no option set. The others are the candidates of the recommended presets, as the
-selection protocol lists them (``docs/results/recommended/protocol.md``): the paper's policy with
-options measured one at a time in Beyond the paper, composed. Each is the same on every task;
-what a task's registration fixes (its horizon, its action repeat) stays the task's.
+paper's method, no option set. ``recommended`` is, per policy, the candidate the selection chose
+(``RECOMMENDED``). The others are the candidates, as the selection protocol lists them
+(``docs/results/recommended/protocol.md``): the paper's policy with options measured one at a
+time in Beyond the paper, composed. Each is the same on every task; what a task's registration
+fixes (its horizon, its action repeat) stays the task's.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ state an archived episode reached (return-then-explore), while nothing is stored
 
 PAPER = "paper"
 """The preset of the paper's method: no option set, for either policy."""
+RECOMMENDED_NAME = "recommended"
+SELECTION_REPORT = "docs/results/recommended/selection/report.md"
 
 
 @dataclass(frozen=True)
@@ -45,16 +48,28 @@ class Preset:
     """``nn1`` or ``nn2``: the only kind it applies to; None: both."""
     options: dict[str, Any] = field(default_factory=dict)
     """Options by flag name, as ``NNConfig.with_options`` takes them."""
+    per_policy: dict[str, dict[str, Any]] | None = None
+    """Options per policy kind, for a preset whose options differ between them (``options``
+    is then unused)."""
+    elsewhere: str = ""
+    """Said when the preset is refused for a kind it is not made for: why not."""
 
     def check_policy(self, policy: str) -> None:
         """Refuse a policy kind this preset is not made for, naming the presets that are."""
         if self.policy is None or self.policy == policy:
             return
         fitting = ", ".join(p.name for p in PRESETS.values() if p.policy in (None, policy))
+        why = f" ({self.elsewhere})" if self.elsewhere else ""
         raise NNPolicyError(
-            f"preset {self.name} is one of {_kind(self.policy)}'s; for {_kind(policy)} choose "
-            f"one of {fitting}, or use --policy {self.policy}"
+            f"preset {self.name} is one of {_kind(self.policy)}'s{why}; for {_kind(policy)} "
+            f"choose one of {fitting}, or use --policy {self.policy}"
         )
+
+    def options_for(self, policy: str) -> dict[str, Any]:
+        """The options it sets for ``policy`` (nn1 or nn2), refused for a kind it is not for."""
+        self.check_policy(policy)
+        chosen = self.options if self.per_policy is None else self.per_policy[policy]
+        return dict(chosen)
 
 
 def _kind(policy: str) -> str:
@@ -134,11 +149,48 @@ CANDIDATES: tuple[Preset, ...] = (
 )
 """The recommended presets' candidates, in the protocol's order."""
 
+RECOMMENDED: dict[str, str] = {"nn1": PAPER}
+"""Per policy kind, the preset the selection chose (``SELECTION_REPORT``, by the protocol's
+criterion). NN-1: the paper's, since no candidate qualified (each was ruled out on a task
+where its paired interval reached below -0.03). NN-2: not chosen yet, its selection runs
+being under way."""
+
+
+def _recommended(chosen: dict[str, str]) -> Preset:
+    names = {PAPER: "the paper's", **{c.name: c.name for c in CANDIDATES}}
+    made_for = None if set(chosen) == {"nn1", "nn2"} else next(iter(chosen))
+    summary = "the selection's choice per policy: " + ", ".join(
+        f"{_kind(kind)} {names[name]}" for kind, name in chosen.items()
+    )
+    pending = [_kind(kind) for kind in ("nn1", "nn2") if kind not in chosen]
+    if pending:
+        summary += f" ({', '.join(pending)} not chosen yet)"
+    options = {
+        kind: (_CANDIDATES_BY_NAME[name].options if name != PAPER else {})
+        for kind, name in chosen.items()
+    }
+    return Preset(
+        RECOMMENDED_NAME,
+        summary,
+        made_for,
+        per_policy=options,
+        elsewhere=f"{', '.join(pending)}'s is not chosen yet: {SELECTION_REPORT}"
+        if pending
+        else "",
+    )
+
+
+_CANDIDATES_BY_NAME = {c.name: c for c in CANDIDATES}
+
 PRESETS: dict[str, Preset] = {
     preset.name: preset
-    for preset in (Preset(PAPER, "the paper's method: no option beyond it"), *CANDIDATES)
+    for preset in (
+        Preset(PAPER, "the paper's method: no option beyond it"),
+        _recommended(RECOMMENDED),
+        *CANDIDATES,
+    )
 }
-"""Every preset by name: ``paper``, then the candidates."""
+"""Every preset by name: ``paper``, ``recommended``, then the candidates."""
 
 
 def preset_named(name: str) -> Preset:

@@ -33,7 +33,7 @@ What the card says, exactly:
   success, but neither final success reaches ``SOLVED``).
 - **With a preset** (``probe --preset NAME``), its NN-1 and NN-2 (those it is made for) get the
   same parts and rows beside the paper's, the preset's own verdict (the rule above, with the
-  paper's policy for a kind the preset is not made for), and the card says which of the
+  paper's policy for a kind the preset does not change), and the card says which of the
   policies solved the task: those whose final success (mean over seeds) is >= ``SOLVED``.
 """
 
@@ -287,7 +287,7 @@ def verdict(card: dict[str, Any]) -> str:
 
 
 def preset_verdict(card: dict[str, Any]) -> str:
-    """The same rule for the card's preset, the paper's policy for a kind it is not made for."""
+    """The same rule for the card's preset, the paper's policy for a kind it does not change."""
     parts = card["preset"]["policies"]
     return _verdict(card["random"], parts.get("nn1", card["nn1"]), parts.get("nn2", card["nn2"]))
 
@@ -521,7 +521,7 @@ def _preset_rule(card: dict[str, Any]) -> str:
         return ""
     return (
         f" The preset {preset['name']}'s verdict follows the same rule with its policies (the "
-        "paper's for a kind it is not made for); *solved by* lists the policies whose final "
+        "paper's for a kind it does not change); *solved by* lists the policies whose final "
         f"success is >= {SOLVED}."
     )
 

@@ -84,17 +84,30 @@ class ProbeSettings:
 
     @property
     def preset_kinds(self) -> tuple[str, ...]:
-        """The NN kinds the preset runs (none without one)."""
+        """The NN kinds the preset runs (none without one): those it is made for and sets an
+        option of (where it sets none, its policy is the paper's, already run).
+        """
         if self.preset is None:
             return ()
-        made_for = preset_named(self.preset).policy
-        return tuple(kind for kind in ("nn1", "nn2") if made_for in (None, kind))
+        found = preset_named(self.preset)
+        return tuple(
+            kind
+            for kind in ("nn1", "nn2")
+            if found.policy in (None, kind) and found.options_for(kind)
+        )
 
-    def config(self, seed: int, options: bool = True, preset: str | None = None) -> NNConfig:
-        """The NN config of one seed: the paper's defaults, then ``preset``'s options, then
-        ``nn_options`` (``options``), which override the preset's as explicit flags do.
+    def config(
+        self,
+        seed: int,
+        options: bool = True,
+        preset: str | None = None,
+        kind: str = "nn1",
+    ) -> NNConfig:
+        """The NN config of one seed: the paper's defaults, then ``preset``'s options for
+        ``kind``, then ``nn_options`` (``options``), which override the preset's as explicit
+        flags do.
         """
-        chosen = {} if preset is None else dict(preset_named(preset).options)
+        chosen = {} if preset is None else preset_named(preset).options_for(kind)
         return NNConfig().with_options(
             **{**chosen, **(self.nn_options if options else {})},
             threshold=1.0 if self.threshold is None else self.threshold,
@@ -281,10 +294,15 @@ def plan_probe(
         nn_options=options,
         preset=preset,
     )
+    if preset is not None and not settings.preset_kinds:
+        raise NNPolicyError(
+            f"preset {preset} changes neither NN-1 nor NN-2 here ({preset_named(preset).summary})"
+            ": the probe would run the paper's policies alone; leave --preset out"
+        )
     try:
         config = settings.config(0)
-        if preset is not None:
-            settings.config(0, preset=preset)
+        for kind in settings.preset_kinds:
+            settings.config(0, preset=preset, kind=kind)
     except NNPolicyError as error:
         raise NNPolicyError(f"--nn-options: {error}".replace("NNConfig: ", "")) from None
     for group, other in (("nn2", "NN-2"), ("nn1", "NN-1")):
@@ -387,7 +405,7 @@ def request(settings: ProbeSettings, job: Job) -> Any:
         seed=job.seed,
         env_id=settings.env_id,
         policy=job.kind,
-        config=settings.config(job.seed, preset=job.preset),
+        config=settings.config(job.seed, preset=job.preset, kind=job.kind),
         iterations=settings.iterations if job.kind != "ppo" else 0,
         env_kwargs=settings.env_kwargs,
         sticky=STICKY_LEVELS if job.kind != "ppo" else (),
