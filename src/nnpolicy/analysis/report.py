@@ -18,6 +18,8 @@ from nnpolicy.analysis import report_figures
 from nnpolicy.analysis.across_tasks import across_section, across_tasks, draw_across
 from nnpolicy.analysis.aggregates import Estimate
 from nnpolicy.analysis.beyond_records import Beyond, Group, Pooled, beyond
+from nnpolicy.analysis.confirmation_report import confirmation_section
+from nnpolicy.analysis.confirmation_report import gather as gather_confirmation
 from nnpolicy.analysis.records import (
     FIG3_LABELS,
     REACH_LEVELS,
@@ -337,7 +339,6 @@ def write(
     requests: list[RunRequest],
     command: str,
     scale_name: str,
-    seeds: int,
     film: Filmer | None = None,
     machine: str | None = None,
     versions: str | None = None,
@@ -381,6 +382,9 @@ def write(
     chosen = gather_selection(sweep)
     if chosen is not None:
         sections.append(selection_section(chosen))
+    confirmed = gather_confirmation(sweep)
+    if confirmed is not None:
+        sections.append(confirmation_section(confirmed))
     if film is not None:
         strips = report_figures.draw_frame_strips(film(best_final_policies(sweep)), folder)
     else:
@@ -395,6 +399,7 @@ def write(
                 + (across.records if across else [])
                 + (past.records if past else [])
                 + (chosen.records if chosen else [])
+                + (confirmed.records if confirmed else [])
             ],
             indent=1,
         )
@@ -404,15 +409,18 @@ def write(
         "the paper's experiments, reproduced"
         if gathered.records
         else "beyond the paper"
-        if past is not None or chosen is None
+        if past is not None or (chosen is None and confirmed is None)
         else "the recommended presets' selection"
+        if chosen is not None
+        else "the recommended presets' confirmation"
     )
+    seeds = sorted({r.seed for r in requests}) or [0]
     header = [
         "# nnpolicy: " + title,
         "",
-        f"Produced by `{command}` ({scale_name} scale, seeds 0 to {seeds - 1}). Every number "
-        "below is computed from the run folders under `runs/`; `summary.json` holds them "
-        "as records.",
+        f"Produced by `{command}` ({scale_name} scale, seeds {seeds[0]} to {seeds[-1]}). "
+        "Every number below is computed from the run folders under `runs/`; `summary.json` "
+        "holds them as records.",
         "",
         f"- Machine: {machine or provenance.machine()}",
         f"- Versions: {versions or provenance.versions()}",
@@ -476,13 +484,11 @@ def write_report(root: Path, film: Filmer | None = None) -> Path:
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise NNPolicyError(f"{meta_path} is not valid JSON ({error})") from None
     check_fields(meta, SWEEP_FIELDS, str(meta_path))
-    seeds = 1 + max((r.seed for r in requests), default=0)
     return write(
         root,
         requests,
         meta.get("command", "nnpolicy reproduce"),
         meta.get("scale", "unknown"),
-        seeds,
         film,
         machine=meta.get("machine"),
         versions=meta.get("versions"),

@@ -207,14 +207,14 @@ def compare(one: Setting, paper: Setting) -> None:
             )
     if one.missing or paper.missing:
         return
-    x, y = _matrix(one), _matrix(paper)
+    x, y = matrix(one), matrix(paper)
     one.iqm = aggregates.iqm({one.preset: x})[one.preset]
     if paper.iqm is None:  # the same bootstrap for every candidate: computed once
         paper.iqm = aggregates.iqm({PAPER: y})[PAPER]
     one.improvement = aggregates.improvement({one.preset: (x, y)})[one.preset]
 
 
-def _matrix(one: Setting) -> np.ndarray:
+def matrix(one: Setting) -> np.ndarray:
     """Runs x tasks: each selection seed's final success on each task."""
     return np.array(
         [[one.finals[t.label][seed] for t in tasks()] for seed in one.seeds], dtype=float

@@ -38,8 +38,9 @@ def add_parser(sub: Subparsers) -> None:
         str,
         PAPER,
         "experiments, comma-separated: the paper's fig2, fig3, fig4, table1, and beyond "
-        "(options that go past the paper, each beside the paper's variant) and selection "
-        "(the recommended presets' candidates beside the paper's, as their protocol fixes)",
+        "(options that go past the paper, each beside the paper's variant), selection "
+        "(the recommended presets' candidates beside the paper's, as their protocol fixes) and "
+        "confirmation (the recommended presets beside the paper's, seeds 5 on)",
         metavar="NAME,...",
     )
     what.add_argument(

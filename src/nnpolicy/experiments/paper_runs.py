@@ -17,14 +17,14 @@ from typing import TYPE_CHECKING, Any
 
 from nnpolicy.envs.registry import TASKS, TASKS_BY_NAME
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.experiments import beyond, selection
+from nnpolicy.experiments import beyond, confirmation, selection
 from nnpolicy.policies import NNConfig
 from nnpolicy.validation import COUNT, POSITIVE, Field, field_problems
 
 if TYPE_CHECKING:
     from nnpolicy.experiments.run_folder import RunSpec
 
-EXPERIMENTS = ("fig2", "fig3", "fig4", "table1", "beyond", "selection")
+EXPERIMENTS = ("fig2", "fig3", "fig4", "table1", "beyond", "selection", "confirmation")
 PAPER_EXPERIMENTS = EXPERIMENTS[:4]
 """What ``nnpolicy reproduce`` runs unless ``--only`` names others: the paper's own."""
 STICKY_LEVELS = (0.0, 0.05, 0.25, 0.5)
@@ -377,6 +377,9 @@ def paper_suite(scale: Scale, only: tuple[str, ...] = PAPER_EXPERIMENTS) -> list
     if "selection" in only:
         for request in selection_requests(scale):
             add(request)
+    if "confirmation" in only:
+        for request in selection_requests(scale, confirmation.settings(), confirmation.SEEDS):
+            add(request)
     # Longest first: a pool then finishes the sweep soonest.
     return sorted(requests.values(), key=lambda r: -r.cost)
 
@@ -401,18 +404,27 @@ def beyond_requests(scale: Scale) -> list[RunRequest]:
     ]
 
 
-def selection_requests(scale: Scale) -> list[RunRequest]:
-    """The runs of the recommended presets' selection (``experiments.selection``), per seed."""
+def selection_requests(
+    scale: Scale,
+    settings: tuple[selection.Setting, ...] | None = None,
+    seeds: range | None = None,
+) -> list[RunRequest]:
+    """The runs of the recommended presets' selection (``experiments.selection``), per seed;
+    or of other ``settings`` of its rows (the confirmation's) from the first of ``seeds`` on,
+    as many seeds as the scale gives.
+    """
+    first = 0 if seeds is None else seeds.start
     return [
         request
-        for s in selection.SETTINGS
+        for s in (selection.SETTINGS if settings is None else settings)
         for request in _per_seed(
             scale,
-            "selection",
+            s.experiment,
             (s.row.task, s.variant, s.policy),
             s.overrides,
             (s.iterations, s.row.sticky),
             s.run_name,
+            first_seed=first,
         )
     ]
 
@@ -425,10 +437,11 @@ def _per_seed(
     how_long: tuple[int, tuple[float, ...]],
     name: Callable[[int], str],
     capped: bool = True,
+    first_seed: int = 0,
 ) -> list[RunRequest]:
-    """One setting's run on each of the scale's seeds: ``what`` is its (task, variant,
-    policy), ``how_long`` its (iterations, sticky chances); with ``capped`` the scale's
-    ``beyond_iterations`` caps the iterations.
+    """One setting's run on each of the scale's seeds (``first_seed`` on): ``what`` is its
+    (task, variant, policy), ``how_long`` its (iterations, sticky chances); with ``capped``
+    the scale's ``beyond_iterations`` caps the iterations.
     """
     (task, variant, policy), (iterations, sticky) = what, how_long
     return [
@@ -447,5 +460,5 @@ def _per_seed(
             sticky=sticky,
             sticky_episodes=scale.sticky_episodes,
         )
-        for seed in range(scale.seeds)
+        for seed in range(first_seed, first_seed + scale.seeds)
     ]

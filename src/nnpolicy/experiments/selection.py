@@ -58,6 +58,8 @@ class Setting:
     row: Row
     policy: str
     preset: str
+    experiment: str = "selection"
+    """The experiment it belongs to (the selection, or the confirmation), its runs' prefix."""
 
     @property
     def variant(self) -> str:
@@ -79,7 +81,7 @@ class Setting:
 
     def run_name(self, seed: int) -> str:
         """The run's folder under ``runs/``."""
-        return f"selection/{self.row.name}/{self.variant}/seed{seed}"
+        return f"{self.experiment}/{self.row.name}/{self.variant}/seed{seed}"
 
 
 SETTINGS: tuple[Setting, ...] = tuple(
