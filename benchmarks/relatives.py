@@ -24,7 +24,8 @@ steps as fit in --seconds, at least 2), microseconds of insertion per stored tup
 the last 1,000 keys to an index of the rest; the KD-tree's rebuild over 1,000 steps), their
 sum as the cost of a step that stores its tuple, and the share of steps answered at the exact
 nearest distance (recall). ``ratio_over_best_relative`` is the cheaper relative's cost a step
-over ours, measured in the same run.
+over ours, measured in the same run; ``search_ratio_over_best_relative`` the same for search
+alone.
 """
 
 from __future__ import annotations
@@ -190,8 +191,12 @@ def measure(policy: NN2, seconds: float) -> dict[str, Any]:
     designs["ours-default"]["insert_us_per_tuple"] = _default_insertion(policy)
     designs["ours-default"]["us_per_step"] += designs["ours-default"]["insert_us_per_tuple"]
     cheapest = min(designs[name]["us_per_step"] for name in RELATIVES)
+    fastest = min(designs[name]["search_us_per_step"] for name in RELATIVES)
     for name in OURS:
         designs[name]["ratio_over_best_relative"] = cheapest / designs[name]["us_per_step"]
+        designs[name]["search_ratio_over_best_relative"] = (
+            fastest / designs[name]["search_us_per_step"]
+        )
     return {"tuples": int(len(keys)), "steps": int(queries.shape[0]), "designs": designs}
 
 
