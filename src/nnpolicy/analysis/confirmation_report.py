@@ -12,19 +12,9 @@ from dataclasses import dataclass
 
 from nnpolicy.analysis import aggregates
 from nnpolicy.analysis.records import Record, Sweep
-from nnpolicy.analysis.selection_records import (
-    MARGIN,
-    Setting,
-    compare,
-    comparison_records,
-    final_records,
-    matrix,
-    setting_of,
-    tasks,
-)
+from nnpolicy.analysis.selection_records import MARGIN, Setting, compared, preset_of, tasks
 from nnpolicy.analysis.stats import INTERVALS, interval_text
 from nnpolicy.experiments.confirmation import TARGETS
-from nnpolicy.experiments.paper_runs import RunRequest
 from nnpolicy.experiments.selection import PAPER
 
 NAMES = {"nn1": "NN-1", "nn2": "NN-2"}
@@ -50,34 +40,19 @@ def gather(sweep: Sweep) -> Confirmation | None:
     if not finished:
         return None
     seeds = tuple(sorted({r.seed for r in planned}))
-    presets: dict[str, dict[str, list[RunRequest]]] = {}
-    for request in planned:
-        preset = PAPER if request.variant.endswith(f"-{PAPER}") else request.variant
-        presets.setdefault(request.policy, {}).setdefault(preset, [])
-    for request in finished:
-        preset = PAPER if request.variant.endswith(f"-{PAPER}") else request.variant
-        presets[request.policy][preset].append(request)
     settings: dict[str, list[Setting]] = {}
     records: list[Record] = []
     for policy in ("nn1", "nn2"):
-        if policy not in presets:
+        presets = sorted(
+            {preset_of(r) for r in planned if r.policy == policy}, key=lambda name: name != PAPER
+        )
+        if not presets:
             continue
-        ordered = sorted(presets[policy], key=lambda name: name != PAPER)
-        found = [
-            setting_of(sweep, policy, name, presets[policy][name], seeds, "confirmation")
-            for name in ordered
-        ]
-        paper = found[0]
-        for one in found:
-            one.final = final_records(one)
-            records += list(one.final.values())
-        for one in found[1:]:
-            compare(one, paper)
-            records += comparison_records(one)
-        if paper.iqm is None and not paper.missing:  # the paper's alone (NN-1): its IQM too
-            paper.iqm = aggregates.iqm({PAPER: matrix(paper)})[PAPER]
-        records += comparison_records(paper)
-        settings[policy] = found
+        runs = {
+            p: [r for r in finished if r.policy == policy and preset_of(r) == p] for p in presets
+        }
+        settings[policy], found = compared(sweep, policy, runs, seeds, "confirmation")
+        records += found
     return Confirmation(settings, seeds, len(finished), len(planned), records)
 
 

@@ -133,31 +133,52 @@ def gather(sweep: Sweep) -> Selection | None:
     finished = [r for r in planned if sweep.finished(r)]
     if not finished:
         return None
-    by_setting: dict[tuple[str, str], list[RunRequest]] = {}
-    for request in finished:
-        preset = PAPER if request.variant.endswith(f"-{PAPER}") else request.variant
-        by_setting.setdefault((request.policy, preset), []).append(request)
     settings: dict[str, list[Setting]] = {}
     records: list[Record] = []
     chosen: dict[str, str | None] = {}
     for policy in ("nn1", "nn2"):
         presets = [s.preset for s in selection.SETTINGS if s.policy == policy]
-        ordered = list(dict.fromkeys(presets))
-        found = [
-            setting_of(sweep, policy, preset, by_setting.get((policy, preset), []))
-            for preset in ordered
-        ]
-        paper = found[0]
-        for one in found:
-            one.final = final_records(one)
-            records += list(one.final.values())
-        for one in found[1:]:
-            compare(one, paper)
-            records += comparison_records(one)
-        records += comparison_records(paper)  # its IQM, once the candidates' are computed
-        settings[policy] = found
-        chosen[policy] = _choice(found)
+        runs = {
+            preset: [r for r in finished if r.policy == policy and preset_of(r) == preset]
+            for preset in dict.fromkeys(presets)
+        }
+        settings[policy], found = compared(sweep, policy, runs, tuple(selection.SEEDS), "selection")
+        records += found
+        chosen[policy] = _choice(settings[policy])
     return Selection(settings, chosen, len(finished), len(planned), records)
+
+
+def preset_of(request: RunRequest) -> str:
+    """The preset of a selection (or confirmation) run: its variant, ``paper`` for the paper's."""
+    return PAPER if request.variant.endswith(f"-{PAPER}") else request.variant
+
+
+def compared(
+    sweep: Sweep,
+    policy: str,
+    runs: dict[str, list[RunRequest]],
+    seeds: tuple[int, ...],
+    experiment: str,
+) -> tuple[list[Setting], list[Record]]:
+    """Each preset's setting from its finished ``runs`` (the paper's first), each compared
+    with the paper's, and their records: finals, differences, then the aggregates.
+    """
+    found = [
+        setting_of(sweep, policy, preset, requests, seeds, experiment)
+        for preset, requests in runs.items()
+    ]
+    paper = found[0]
+    records: list[Record] = []
+    for one in found:
+        one.final = final_records(one)
+        records += list(one.final.values())
+    for one in found[1:]:
+        compare(one, paper)
+        records += comparison_records(one)
+    if paper.iqm is None and not paper.missing:  # no candidate whole yet, or none at all
+        paper.iqm = aggregates.iqm({PAPER: matrix(paper)})[PAPER]
+    records += comparison_records(paper)
+    return found, records
 
 
 def setting_of(
