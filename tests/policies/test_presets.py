@@ -90,10 +90,6 @@ def test_a_run_without_a_preset_records_none(tmp_path):
             "unknown preset 'best'; known presets: paper, recommended, nn1-reliable",
         ),
         (["--preset", "nn2-std"], "preset nn2-std is one of NN-2's; for NN-1 choose one of"),
-        (
-            ["--preset", "recommended", "--policy", "nn2"],
-            "preset recommended is one of NN-1's (NN-2's is not chosen yet: docs/results/",
-        ),
     ],
 )
 def test_train_refuses_a_bad_preset_in_one_line(tmp_path, capsys, flags, message):
@@ -104,15 +100,16 @@ def test_train_refuses_a_bad_preset_in_one_line(tmp_path, capsys, flags, message
 
 
 def test_the_recommended_preset_is_the_selections_choice_per_policy():
-    """NN-1's is the paper's (the selection ruled every candidate out); NN-2's is not chosen
-    yet, so the preset is refused for NN-2 with the reason."""
-    assert RECOMMENDED == {"nn1": PAPER}
+    """The paper's, for both: the selection ruled every candidate out (its report says so)."""
+    assert RECOMMENDED == {"nn1": PAPER, "nn2": PAPER}
     report = (PROTOCOL.parent / "selection" / "report.md").read_text()
-    assert "**NN-1: no candidate qualifies; the paper's NN-1 stays the recommendation.**" in report
-    assert "**NN-2: not decided.**" in report
-    assert NNConfig.preset(RECOMMENDED_NAME, "nn1") == NNConfig()
-    with pytest.raises(NNPolicyError, match="NN-2's is not chosen yet"):
-        NNConfig.preset(RECOMMENDED_NAME, "nn2")
+    for name in ("NN-1", "NN-2"):
+        assert (
+            f"**{name}: no candidate qualifies; the paper's {name} stays the recommendation.**"
+            in (report)
+        )
+    assert NNConfig.preset(RECOMMENDED_NAME, "nn1") == NNConfig.preset(RECOMMENDED_NAME, "nn2")
+    assert NNConfig.preset(RECOMMENDED_NAME, "nn2") == NNConfig()
     with pytest.raises(NNPolicyError, match="name the policy"):
         NNConfig.preset(RECOMMENDED_NAME)
-    assert "NN-1 the paper's (NN-2 not chosen yet)" in preset_named(RECOMMENDED_NAME).summary
+    assert preset_named(RECOMMENDED_NAME).summary.endswith("NN-1 the paper's, NN-2 the paper's")

@@ -149,11 +149,11 @@ CANDIDATES: tuple[Preset, ...] = (
 )
 """The recommended presets' candidates, in the protocol's order."""
 
-RECOMMENDED: dict[str, str] = {"nn1": PAPER}
+RECOMMENDED: dict[str, str] = {"nn1": PAPER, "nn2": PAPER}
 """Per policy kind, the preset the selection chose (``SELECTION_REPORT``, by the protocol's
-criterion). NN-1: the paper's, since no candidate qualified (each was ruled out on a task
-where its paired interval reached below -0.03). NN-2: not chosen yet, its selection runs
-being under way."""
+criterion): the paper's for both, since no candidate qualified. Each candidate was ruled out
+on a task where its paired interval reached below -0.03; NN-2's last two on Sparse
+Half-Cheetah with a mean above the paper's, the interval over 5 seeds being too wide."""
 
 
 def _recommended(chosen: dict[str, str]) -> Preset:
