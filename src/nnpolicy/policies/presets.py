@@ -34,7 +34,6 @@ state an archived episode reached (return-then-explore), while nothing is stored
 PAPER = "paper"
 """The preset of the paper's method: no option set, for either policy."""
 RECOMMENDED_NAME = "recommended"
-SELECTION_REPORT = "docs/results/recommended/selection/report.md"
 
 
 @dataclass(frozen=True)
@@ -51,18 +50,15 @@ class Preset:
     per_policy: dict[str, dict[str, Any]] | None = None
     """Options per policy kind, for a preset whose options differ between them (``options``
     is then unused)."""
-    elsewhere: str = ""
-    """Said when the preset is refused for a kind it is not made for: why not."""
 
     def check_policy(self, policy: str) -> None:
         """Refuse a policy kind this preset is not made for, naming the presets that are."""
         if self.policy is None or self.policy == policy:
             return
         fitting = ", ".join(p.name for p in PRESETS.values() if p.policy in (None, policy))
-        why = f" ({self.elsewhere})" if self.elsewhere else ""
         raise NNPolicyError(
-            f"preset {self.name} is one of {_kind(self.policy)}'s{why}; for {_kind(policy)} "
-            f"choose one of {fitting}, or use --policy {self.policy}"
+            f"preset {self.name} is one of {_kind(self.policy)}'s; for {_kind(policy)} choose "
+            f"one of {fitting}, or use --policy {self.policy}"
         )
 
     def options_for(self, policy: str) -> dict[str, Any]:
@@ -150,37 +146,24 @@ CANDIDATES: tuple[Preset, ...] = (
 """The recommended presets' candidates, in the protocol's order."""
 
 RECOMMENDED: dict[str, str] = {"nn1": PAPER, "nn2": PAPER}
-"""Per policy kind, the preset the selection chose (``SELECTION_REPORT``, by the protocol's
-criterion): the paper's for both, since no candidate qualified. Each candidate was ruled out
-on a task where its paired interval reached below -0.03; NN-2's last two on Sparse
-Half-Cheetah with a mean above the paper's, the interval over 5 seeds being too wide."""
+"""Per policy kind, the preset the selection chose
+(``docs/results/recommended/selection/report.md``, by the protocol's criterion): the paper's
+for both, since no candidate qualified. Each candidate was ruled out on a task where its paired
+interval reached below -0.03; NN-2's last two on Sparse Half-Cheetah with a mean above the
+paper's, the interval over 5 seeds being too wide."""
 
 
 def _recommended(chosen: dict[str, str]) -> Preset:
-    names = {PAPER: "the paper's", **{c.name: c.name for c in CANDIDATES}}
-    made_for = None if set(chosen) == {"nn1", "nn2"} else next(iter(chosen))
-    summary = "the selection's choice per policy: " + ", ".join(
-        f"{_kind(kind)} {names[name]}" for kind, name in chosen.items()
-    )
-    pending = [_kind(kind) for kind in ("nn1", "nn2") if kind not in chosen]
-    if pending:
-        summary += f" ({', '.join(pending)} not chosen yet)"
-    options = {
-        kind: (_CANDIDATES_BY_NAME[name].options if name != PAPER else {})
-        for kind, name in chosen.items()
-    }
+    """``recommended``: for each policy kind, the options of the preset chosen for it."""
+    options = {PAPER: {}, **{c.name: c.options for c in CANDIDATES}}
+    labels = {PAPER: "the paper's"}
+    names = ", ".join(f"{_kind(kind)} {labels.get(name, name)}" for kind, name in chosen.items())
     return Preset(
         RECOMMENDED_NAME,
-        summary,
-        made_for,
-        per_policy=options,
-        elsewhere=f"{', '.join(pending)}'s is not chosen yet: {SELECTION_REPORT}"
-        if pending
-        else "",
+        f"the selection's choice per policy: {names}",
+        per_policy={kind: options[name] for kind, name in chosen.items()},
     )
 
-
-_CANDIDATES_BY_NAME = {c.name: c for c in CANDIDATES}
 
 PRESETS: dict[str, Preset] = {
     preset.name: preset
