@@ -353,12 +353,13 @@ def read_settings(folder: Path) -> ProbeSettings:
 def jobs(settings: ProbeSettings) -> list[Job]:
     """Every part of the probe, seed by seed: the paper's, then the preset's NN runs."""
     kinds = [kind for kind in KINDS if kind != "ppo" or settings.ppo]
+    preset_kinds = settings.preset_kinds  # looked up once, not once a seed
     return [
         job
         for seed in range(settings.seeds)
         for job in (
             *(Job(kind, seed) for kind in kinds),
-            *(Job(kind, seed, settings.preset) for kind in settings.preset_kinds),
+            *(Job(kind, seed, settings.preset) for kind in preset_kinds),
         )
     ]
 
