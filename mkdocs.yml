@@ -10,6 +10,7 @@ exclude_docs: |
   /results/ablations/runs/
   /results/beyond/runs/
   /results/recommended/selection/runs/
+  /results/recommended/confirmation/runs/
   /results/probe/*/runs/
 theme:
   name: material
@@ -33,6 +34,7 @@ nav:
   - Beyond the paper: results/beyond/report.md
   - "Recommended presets: the protocol": results/recommended/protocol.md
   - "Recommended presets: the selection": results/recommended/selection/report.md
+  - "Recommended presets: the confirmation": results/recommended/confirmation/report.md
   - Exploration before learning: results/exploration.md
   - Difficulty cards of benchmark tasks: results/probe/suite.md
   - Published returns of parametric agents: results/probe/published-returns.md

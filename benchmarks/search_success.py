@@ -2,17 +2,19 @@
 evaluation episodes, searched with their own index, with each other backend over the same keys,
 and exactly.
 
-Usage: python benchmarks/search_success.py RUN [RUN ...] [--kinds hnsw,ivf,exact] [--json]
-       [--save FILE]
+Usage: python benchmarks/search_success.py RUN [RUN ...] [--kinds hnsw,ivf,exact]
+       [--guidance K [--guide-tolerance T]] [--json] [--save FILE]
 
 Each RUN is a run folder (``nnpolicy train`` or ``nnpolicy reproduce``'s) whose checkpoint holds
 a trained policy, one per seed, for example the full reproduction's Half-Cheetah NN-2 runs:
 ``OUT/runs/fig2/SparseHalfCheetah/nn2/seed*``. For each run and each backend it rebuilds the
 index over the buffer's keys, times that, and evaluates the policy on the episodes its config
 evaluates (``policy.evaluate``, the same starts whatever the backend). Prints, per backend, the
-success of each run, their mean with a 95% bootstrap interval over runs, the difference from
+success of each run, their mean with a 95% t-interval over runs, the difference from
 exact search paired by run, with its interval, and the seconds spent (building and
-evaluating). ``--save FILE`` writes each run's numbers there as soon as they are measured.
+evaluating). ``--guidance K`` adds one more way, ``guided``: the policy's own index under
+successor-guided search (``--guidance K --guide-tolerance T`` of ``nnpolicy train``), on the same
+episodes. ``--save FILE`` writes each run's numbers there as soon as they are measured.
 """
 
 from __future__ import annotations
@@ -20,12 +22,13 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import nnpolicy  # noqa: F401  registers the tasks
 from nnpolicy import threads
-from nnpolicy.analysis.stats import mean_ci
+from nnpolicy.analysis.stats import RATE, mean_ci
 from nnpolicy.experiments.run_folder import CHECKPOINT
 from nnpolicy.index import INDEX_KINDS, make_index
 from nnpolicy.policies import NNPolicy
@@ -48,17 +51,30 @@ def evaluate_with(policy: NNPolicy, kind: str | None) -> dict[str, Any]:
     }
 
 
+def evaluate_guided(policy: NNPolicy, guidance: int, tolerance: float) -> dict[str, Any]:
+    """Evaluate ``policy`` with its own index under successor-guided search, then restore it."""
+    config = policy.config
+    engine = replace(config.engine, guidance=guidance, guide_tolerance=tolerance)
+    policy.config = replace(config, engine=engine)
+    try:
+        return evaluate_with(policy, None)
+    finally:
+        policy.config = config
+
+
 def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]:
-    """Per backend: mean success over runs, its difference from exact paired by run (each
-    with a 95% bootstrap interval over runs), and the seconds spent.
+    """Per backend: mean success over runs, its differences from exact and from the run's own
+    index, paired by run (each with a 95% t-interval over runs), and the seconds spent.
     """
     summary: dict[str, Any] = {}
     for kind in ["own", *kinds]:
         values = [row[kind]["success_rate"] for row in per_run]
         differences = [row[kind]["success_rate"] - row["exact"]["success_rate"] for row in per_run]
+        from_own = [row[kind]["success_rate"] - row["own"]["success_rate"] for row in per_run]
         summary[kind] = {
-            "success_rate": mean_ci(values),
+            "success_rate": mean_ci(values, bounds=RATE),
             "minus_exact": mean_ci(differences),
+            "minus_own": mean_ci(from_own),
             "seconds": sum(row[kind]["build_s"] + row[kind]["evaluate_s"] for row in per_run),
         }
     return summary
@@ -70,6 +86,8 @@ def main() -> None:
     )
     parser.add_argument("runs", nargs="+", type=Path, help="run folders holding a checkpoint")
     parser.add_argument("--kinds", default="hnsw,ivf,exact", help="backends beside the own one")
+    parser.add_argument("--guidance", type=int, default=0, help="K: also evaluate guided")
+    parser.add_argument("--guide-tolerance", type=float, default=0.1, help="T (default 0.1)")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--save", type=Path, help="write each run's numbers here as it ends")
     args = parser.parse_args()
@@ -77,27 +95,35 @@ def main() -> None:
     unknown = [kind for kind in kinds if kind not in INDEX_KINDS]
     if unknown or "exact" not in kinds:
         parser.error(f"--kinds takes {', '.join(INDEX_KINDS)} and must include exact")
+    if args.guidance < 0 or args.guide_tolerance < 0:
+        parser.error("--guidance and --guide-tolerance take numbers of at least 0")
     with threads.running():
         per_run: list[dict[str, Any]] = []
         for run in args.runs:
             policy = NNPolicy.load(run / CHECKPOINT)
             row = {"run": str(run), "keys": len(policy.index), "own": evaluate_with(policy, None)}
+            if args.guidance:
+                row["guided"] = evaluate_guided(policy, args.guidance, args.guide_tolerance)
             for kind in kinds:
                 row[kind] = evaluate_with(policy, kind)
             per_run.append(row)
             if args.save is not None:
                 args.save.write_text(json.dumps({"runs": per_run}) + "\n")
-    summary = summarise(per_run, kinds)
+    summary = summarise(per_run, kinds + (["guided"] if args.guidance else []))
     out = {"runs": per_run, "summary": summary}
+    if args.guidance:
+        out["guidance"] = {"k": args.guidance, "tolerance": args.guide_tolerance}
     if args.json:
         print(json.dumps(out))
         return
     for kind, numbers in summary.items():
         mean, low, high = numbers["success_rate"]
         diff, dlow, dhigh = numbers["minus_exact"]
+        own, olow, ohigh = numbers["minus_own"]
         print(
             f"{kind:6s} success {mean:.3f} [{low:.3f}, {high:.3f}]  minus exact {diff:+.3f} "
-            f"[{dlow:+.3f}, {dhigh:+.3f}]  {numbers['seconds']:.0f} s"
+            f"[{dlow:+.3f}, {dhigh:+.3f}]  minus own {own:+.3f} [{olow:+.3f}, {ohigh:+.3f}]  "
+            f"{numbers['seconds']:.0f} s"
         )
 
 

@@ -73,7 +73,9 @@ def test_an_exported_sweep_rebuilds_its_summary_byte_for_byte(tmp_path):
     assert (exported / "summary.json").read_bytes() == summary
 
 
-@pytest.mark.parametrize("name", ["paper", "beyond", "recommended/selection"])
+@pytest.mark.parametrize(
+    "name", ["paper", "beyond", "recommended/selection", "recommended/confirmation"]
+)
 def test_the_committed_reports_rebuild_byte_for_byte(tmp_path, name):
     folder = ROOT / "docs" / "results" / name
     if not (folder / "runs").is_dir():

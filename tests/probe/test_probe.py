@@ -462,7 +462,7 @@ def test_a_preset_is_checked_before_anything_runs(point_probe, tmp_path, capsys)
     tiny = ["--budget", "6000", "--iterations", "4", "--seeds", "2", "--eval-episodes", "10"]
     code = main([*args, str(point_probe), *tiny, "--sticky-episodes", "10", "--preset", "nn2-std"])
     err = capsys.readouterr().err.strip()
-    assert code == 2 and "preset None (asked: 'nn2-std')" in err
+    assert code == 2 and "preset none (asked: 'nn2-std')" in err
     # a probe file naming a preset this installation does not know is refused, by name
     copy = tmp_path / "copy"
     copy.mkdir()

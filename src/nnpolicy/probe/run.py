@@ -372,7 +372,7 @@ def _check_folder(out: Path, settings: ProbeSettings) -> None:
     if (out / PROBE_FILE).is_file():
         stored = read_settings(out)
         differ = [
-            f"{name} {getattr(stored, name)!r} (asked: {getattr(settings, name)!r})"
+            f"{name} {_shown(getattr(stored, name))} (asked: {_shown(getattr(settings, name))})"
             for name in COMPARED
             if getattr(stored, name) != getattr(settings, name)
         ]
@@ -383,6 +383,11 @@ def _check_folder(out: Path, settings: ProbeSettings) -> None:
             )
     elif out.is_dir() and any(path.name != LOCK_FILE for path in out.iterdir()):
         raise NNPolicyError(f"{out} already holds files but no {PROBE_FILE}; choose another --out")
+
+
+def _shown(value: object) -> str:
+    """A setting as a refusal names it: None, the absent preset, reads "none"."""
+    return "none" if value is None else repr(value)
 
 
 def is_done(settings: ProbeSettings, job: Job, folder: Path) -> bool:
