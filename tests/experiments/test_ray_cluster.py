@@ -22,6 +22,8 @@ def test_a_killed_node_leaves_the_sweep_as_the_local_pool_makes_it(tmp_path):
         text=True,
         timeout=900,
     )
+    # the script's own error, not a JSON decoding error, when it stopped before its summary
+    assert done.stdout.strip(), done.stderr[-3000:]
     result = json.loads(done.stdout)
     assert result["node_killed_after_s"] > 0 and result["ray_exit_code"] == 0
     assert result["runs"] == 24 and result["identical"], result["differing_runs"]
