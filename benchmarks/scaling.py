@@ -1,18 +1,26 @@
 """How NN-2's cost grows with its buffer: 1e3 to 1e7 stored tuples, measured in one run.
 
-Usage: python benchmarks/scaling.py [--json] [--max-tuples N] [--plot PNG]
+Usage: python benchmarks/scaling.py [--json] [--max-tuples N] [--plot PNG] [--index KIND]
+                                    [--guidance K --guide-tolerance T]
 
 One NN-2 buffer on Sparse Half-Cheetah (state histories of 4 observations, 68 numbers) is filled
 with real random-action episodes of 200 steps, and at each size (1e3, 1e4, ... up to
 --max-tuples, 1e7 by default) it measures:
-  collect_steps_s    NN-2 training collection (100 exploring episodes, one batched query a step)
+  collect_steps_s    NN-2 training collection (100 exploring episodes, one batched query a step;
+                     the median of 3 collections of the same episodes)
   query_ms_batch100  one batched query of 100 histories that NN-2 met acting on that buffer
   resident_mib       resident memory of the buffer and index (the process's growth since the
                      empty policy, after freed pages are returned)
   bytes_per_tuple    the same, per stored tuple
   index              the index backend at that size (--index auto: exact below 10,000 keys,
                      the inverted file above, retrained as the buffer grows)
-With --plot, draws the three against the buffer size (log-log).
+With --guidance K, each size also measures the same collection under successor-guided search
+(``--guidance K --guide-tolerance T``, on the same buffer and index):
+  guided_collect_steps_s   its collection rate
+  guided_searched_share    the share of its steps that searched the index
+The top level's step_time_ratio (and guided_step_time_ratio) is NN-2's time a collection step
+at the largest size over that at 10,000 tuples. With --plot, draws collection rate, query time
+and memory against the buffer size (log-log).
 """
 
 from __future__ import annotations
@@ -20,10 +28,19 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import replace
 from typing import Any
 
+import numpy as np
+
 from buffers import acting_histories, cheetah_nn2, fill, resident_bytes
+from nnpolicy.index import INDEX_KINDS
+from nnpolicy.policies import NN2
 from nnpolicy.rollout.episodes import TRAIN
+
+RATIO_BASE = 10_000
+"""The buffer size that the step-time ratios divide by."""
+REPEATS = 3
 
 
 def main() -> None:
@@ -33,8 +50,13 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--max-tuples", type=int, default=10_000_000)
     parser.add_argument("--plot", default=None, help="write the plot to this PNG")
+    parser.add_argument("--index", default="auto", choices=INDEX_KINDS)
+    parser.add_argument("--guidance", type=int, default=0, help="also measure guided collection")
+    parser.add_argument("--guide-tolerance", type=float, default=0.1)
     args = parser.parse_args()
-    policy = cheetah_nn2()
+    if args.guidance < 0 or args.guide_tolerance < 0:
+        parser.error("--guidance and --guide-tolerance take values of 0 or more")
+    policy = cheetah_nn2(args.index)
     baseline = resident_bytes()
     rows: list[dict[str, Any]] = []
     size, iteration = 1_000, 100
@@ -43,9 +65,7 @@ def main() -> None:
         iteration = fill(policy, size, iteration)
         fill_s = time.perf_counter() - started
         memory = resident_bytes() - baseline
-        started = time.perf_counter()
-        batch = policy.run_episodes(100, TRAIN, 2, explore=True)
-        collect = sum(len(e.actions) for e in batch) / (time.perf_counter() - started)
+        collect, _ = collection_rate(policy, 0, 0.0)
         queries = acting_histories(policy, episodes=1)[:100]
         policy.search(queries)  # warm up
         started = time.perf_counter()
@@ -62,18 +82,76 @@ def main() -> None:
                 "fill_s": fill_s,
             }
         )
+        if args.guidance:
+            rate, share = collection_rate(policy, args.guidance, args.guide_tolerance)
+            rows[-1].update(guided_collect_steps_s=rate, guided_searched_share=share)
         size *= 10
+    result: dict[str, Any] = {"index": args.index, "rows": rows}
+    result["step_time_ratio"] = step_time_ratio(rows, "collect_steps_s")
+    if args.guidance:
+        result.update(guidance=args.guidance, guide_tolerance=args.guide_tolerance)
+        result["guided_step_time_ratio"] = step_time_ratio(rows, "guided_collect_steps_s")
     if args.plot:
         plot(rows, args.plot)
     if args.json:
-        print(json.dumps({"rows": rows}))
+        print(json.dumps(result))
         return
     print(f"{'tuples':>10s} {'steps/s':>9s} {'query ms':>9s} {'MiB':>8s} {'B/tuple':>8s}  index")
     for r in rows:
         print(
             f"{r['tuples']:10,d} {r['collect_steps_s']:9,.0f} {r['query_ms_batch100']:9.2f} "
             f"{r['resident_mib']:8.1f} {r['bytes_per_tuple']:8.0f}  {r['index']['backend']}"
+            + (
+                f"  guided {r['guided_collect_steps_s']:,.0f} steps/s, "
+                f"{r['guided_searched_share']:.0%} searched"
+                if args.guidance
+                else ""
+            )
         )
+    for key in ("step_time_ratio", "guided_step_time_ratio"):
+        if key in result:
+            print(f"{key}: {result[key]}")
+
+
+def collection_rate(policy: NN2, guidance: int, tolerance: float) -> tuple[float, float]:
+    """NN-2's training collection, steps/s, under a guidance setting; and its searched share.
+
+    The same 100 exploring episodes whatever the setting, collected ``REPEATS`` times (the
+    median rate: one collection at a small buffer lasts about a second, within the machine's
+    noise); the share is the steps whose query reached the index (1 without guidance).
+    """
+    engine = replace(policy.config.engine, guidance=guidance, guide_tolerance=tolerance)
+    policy.config = replace(policy.config, engine=engine)
+    searched = [0]
+    knn = policy.index.knn
+
+    def counted(queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        searched[0] += len(queries)
+        return knn(queries, k)
+
+    if guidance:
+        policy.index.knn = counted  # type: ignore[method-assign]
+    try:
+        rates = []
+        for _ in range(REPEATS):
+            searched[0] = 0
+            started = time.perf_counter()
+            batch = policy.run_episodes(100, TRAIN, 2, explore=True)
+            rates.append(sum(len(e.actions) for e in batch) / (time.perf_counter() - started))
+    finally:
+        if guidance:
+            del policy.index.knn
+        policy.config = replace(policy.config, engine=replace(engine, guidance=0))
+    steps = sum(len(e.actions) for e in batch)
+    return float(np.median(rates)), (searched[0] / steps if guidance else 1.0)
+
+
+def step_time_ratio(rows: list[dict[str, Any]], rate: str) -> float | None:
+    """Time a step at the largest size over that at ``RATIO_BASE`` tuples (None below it)."""
+    base = [r for r in rows if r["tuples"] >= RATIO_BASE]
+    if len(base) < 2:
+        return None
+    return float(base[0][rate] / base[-1][rate])
 
 
 def plot(rows: list[dict[str, Any]], path: str) -> None:
@@ -91,7 +169,11 @@ def plot(rows: list[dict[str, Any]], path: str) -> None:
         ("resident_mib", "resident MiB"),
     )
     for ax, (key, label) in zip(axes, panels, strict=True):
-        ax.loglog(sizes, [max(r[key], 1e-3) for r in rows], "o-")
+        ax.loglog(sizes, [max(r[key], 1e-3) for r in rows], "o-", label="every step searches")
+        if key == "collect_steps_s" and "guided_collect_steps_s" in rows[0]:
+            guided = [r["guided_collect_steps_s"] for r in rows]
+            ax.loglog(sizes, guided, "s--", label="successor-guided")
+            ax.legend(fontsize=8)
         ax.set_xlabel("stored tuples")
         ax.set_title(label)
         ax.grid(True, which="both", alpha=0.3)
