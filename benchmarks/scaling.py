@@ -19,7 +19,8 @@ With --guidance K, each size also measures the same collection under successor-g
   guided_collect_steps_s   its collection rate
   guided_searched_share    the share of its steps that searched the index
 The top level's step_time_ratio (and guided_step_time_ratio) is NN-2's time a collection step
-at the largest size over that at 10,000 tuples. With --plot, draws collection rate, query time
+at the largest size over that at 10,000 tuples. Each row also goes to stderr, as one JSON
+line, as soon as it is measured. With --plot, draws collection rate, query time
 and memory against the buffer size (log-log).
 """
 
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from dataclasses import replace
 from typing import Any
@@ -85,6 +87,7 @@ def main() -> None:
         if args.guidance:
             rate, share = collection_rate(policy, args.guidance, args.guide_tolerance)
             rows[-1].update(guided_collect_steps_s=rate, guided_searched_share=share)
+        print(json.dumps(rows[-1]), file=sys.stderr, flush=True)  # a long run's partial result
         size *= 10
     result: dict[str, Any] = {"index": args.index, "rows": rows}
     result["step_time_ratio"] = step_time_ratio(rows, "collect_steps_s")
