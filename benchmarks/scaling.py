@@ -123,8 +123,9 @@ def collection_rate(policy: NN2, guidance: int, tolerance: float) -> tuple[float
     median rate: one collection at a small buffer lasts about a second, within the machine's
     noise); the share is the steps whose query reached the index (1 without guidance).
     """
-    engine = replace(policy.config.engine, guidance=guidance, guide_tolerance=tolerance)
-    policy.config = replace(policy.config, engine=engine)
+    config = policy.config
+    engine = replace(config.engine, guidance=guidance, guide_tolerance=tolerance)
+    policy.config = replace(config, engine=engine)
     searched = [0]
     knn = policy.index.knn
 
@@ -144,7 +145,7 @@ def collection_rate(policy: NN2, guidance: int, tolerance: float) -> tuple[float
     finally:
         if guidance:
             del policy.index.knn
-        policy.config = replace(policy.config, engine=replace(engine, guidance=0))
+        policy.config = config
     steps = sum(len(e.actions) for e in batch)
     return float(np.median(rates)), (searched[0] / steps if guidance else 1.0)
 
