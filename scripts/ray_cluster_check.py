@@ -55,12 +55,33 @@ def reproduce(out: Path, scale: Path, *extra: str) -> subprocess.Popen[bytes]:
 
 
 def metric_rows(root: Path) -> dict[str, list[dict[str, Any]]]:
-    """Every run's metric rows under a sweep folder, by run."""
+    """Every run's metric rows under a sweep folder, by run.
+
+    Runs still being built (hidden sibling folders, renamed into place when whole) are left
+    out: while the sweep goes on, one may be renamed between the listing and the reading.
+    """
     rows = {}
     for path in sorted(root.glob("runs/**/metrics.jsonl")):
-        lines = path.read_text().splitlines()
-        rows[str(path.parent.relative_to(root))] = [json.loads(line) for line in lines if line]
+        name = path.parent.relative_to(root)
+        if any(part.startswith(".") for part in name.parts):
+            continue
+        try:
+            lines = path.read_text().splitlines()
+        except FileNotFoundError:  # a run folder replaced while it was listed
+            continue
+        rows[str(name)] = [json.loads(line) for line in lines if line]
     return rows
+
+
+def rows_written(root: Path) -> int:
+    """Finished metric lines under a sweep folder so far, counted while runs write them."""
+    count = 0
+    for path in root.glob("runs/**/metrics.jsonl"):
+        try:
+            count += path.read_bytes().count(b"\n")  # a line still being appended has none yet
+        except FileNotFoundError:  # a folder being built was renamed into place meanwhile
+            continue
+    return count
 
 
 def without_time(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -123,7 +144,7 @@ def main() -> None:
         started = time.perf_counter()
         sweep = reproduce(args.out / "ray", scale, "--backend", "ray", "--ray-address", address)
         while sweep.poll() is None:
-            written = sum(len(rows) for rows in metric_rows(args.out / "ray").values())
+            written = rows_written(args.out / "ray")
             if written >= KILL_AFTER_ROWS and "node_killed_after_s" not in result:
                 os.killpg(node.pid, signal.SIGKILL)
                 result["node_killed_after_s"] = round(time.perf_counter() - started, 1)
@@ -144,6 +165,12 @@ def main() -> None:
     result["local_wall_s"] = round(time.perf_counter() - started, 1)
     on_ray, on_pool = metric_rows(args.out / "ray"), metric_rows(args.out / "local")
     result["runs"] = len(on_pool)
+    # a creation killed with its node leaves a hidden folder that the retry's creation removes
+    result["unfinished_folders"] = [
+        str(path.relative_to(args.out))
+        for path in sorted(args.out.glob("*/runs/**/.*"))
+        if path.is_dir()
+    ]
     result["identical"] = sorted(on_ray) == sorted(on_pool) and all(
         without_time(on_ray[name]) == without_time(on_pool[name]) for name in on_pool
     )
