@@ -6,9 +6,12 @@ path); not part of the library.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import gc
 import os
+from collections.abc import Iterator
+from dataclasses import replace
 
 import numpy as np
 
@@ -37,6 +40,33 @@ def random_episodes(policy: NNPolicy, count: int, iteration: int) -> list[Episod
         return policy.run_episodes(count, EVALUATE, iteration, explore=False)
     finally:
         policy.index = saved
+
+
+@contextlib.contextmanager
+def guided(policy: NNPolicy, guidance: int, tolerance: float) -> Iterator[list[int]]:
+    """``policy`` under successor-guided search (``--guidance K --guide-tolerance T``).
+
+    Yields a one-element list that counts the queries that guided search sent on to the
+    policy's index meanwhile (without guidance every step searches, and none is counted). The
+    policy's own configuration and index are put back after.
+    """
+    config, index = policy.config, policy.index
+    policy.config = replace(
+        config, engine=replace(config.engine, guidance=guidance, guide_tolerance=tolerance)
+    )
+    searched = [0]
+    knn = index.knn
+
+    def counted(queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        searched[0] += len(queries)
+        return knn(queries, k)
+
+    index.knn = counted  # type: ignore[method-assign]
+    try:
+        yield searched
+    finally:
+        del index.knn  # the class's method again
+        policy.config = config
 
 
 def cheetah_nn2(index: str = "auto") -> NN2:

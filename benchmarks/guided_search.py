@@ -14,12 +14,12 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from dataclasses import replace
 from typing import Any
 
 import faiss
 import numpy as np
 
+from buffers import guided
 from nnpolicy.policies import NN2, NNConfig, guided_search
 from nnpolicy.policies.options import Engine
 from nnpolicy.rollout.episodes import EVALUATE
@@ -29,19 +29,11 @@ SETTINGS = ((0, 0.0), (1, 0.0), (8, 0.0), (8, 0.1), (8, 0.25))
 
 def measure(policy: NN2, guidance: int, tolerance: float, episodes: int) -> dict[str, Any]:
     """Steps searched, recall against exact search, success and seconds per step, of a setting."""
-    engine = replace(policy.config.engine, guidance=guidance, guide_tolerance=tolerance)
-    policy.config = replace(policy.config, engine=engine)
     keys = policy.index_keys(0)
     exact = faiss.IndexFlatL2(keys.shape[1])
     exact.add(keys.astype(np.float32))
-    counts = {"steps": 0, "exact": 0, "searched": 0}
+    counts = {"steps": 0, "exact": 0}
     original = guided_search.nearest
-
-    knn = policy.index.knn
-
-    def searched(queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        counts["searched"] += len(queries)
-        return knn(queries, k)
 
     def counted(policy_: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
         answer = original(policy_, queries, guide)
@@ -54,24 +46,22 @@ def measure(policy: NN2, guidance: int, tolerance: float, episodes: int) -> dict
         counts["exact"] += int((found <= best * (1 + 1e-12)).sum())
         return answer
 
-    if guidance:
+    with guided(policy, guidance, tolerance) as searched:
         guided_search.nearest = counted  # type: ignore[assignment]
-        policy.index.knn = searched  # type: ignore[method-assign]
-    try:
-        ran = policy.run_episodes(episodes, EVALUATE, 0, explore=False)
-    finally:
-        guided_search.nearest = original  # type: ignore[assignment]
-        if guidance:
-            del policy.index.knn
-    started = time.perf_counter()
-    policy.run_episodes(episodes, EVALUATE, 0, explore=False)  # timed apart from the checks
-    seconds = time.perf_counter() - started
+        try:
+            ran = policy.run_episodes(episodes, EVALUATE, 0, explore=False)
+        finally:
+            guided_search.nearest = original  # type: ignore[assignment]
+        searched_queries = searched[0]
+        started = time.perf_counter()
+        policy.run_episodes(episodes, EVALUATE, 0, explore=False)  # timed apart from the checks
+        seconds = time.perf_counter() - started
     steps = sum(len(e.actions) for e in ran)
     success = float(np.mean([e.total_return >= policy.config.threshold for e in ran]))
     row: dict[str, Any] = {"guidance": guidance, "tolerance": tolerance, "success": success}
     row["us_per_step"] = 1e6 * seconds / steps
     if guidance:
-        row["searched_share"] = counts["searched"] / counts["steps"]
+        row["searched_share"] = searched_queries / counts["steps"]
         row["recall"] = counts["exact"] / counts["steps"]
     return row
 

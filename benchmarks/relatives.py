@@ -34,7 +34,6 @@ import argparse
 import json
 import time
 from collections.abc import Callable
-from dataclasses import replace
 from typing import Any
 
 import faiss
@@ -42,7 +41,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from buffers import EPISODE_STEPS as EPISODE_STEPS_FILLED
-from buffers import cheetah_nn2, fill, random_episodes
+from buffers import cheetah_nn2, fill, guided, random_episodes
 from nnpolicy.index import HNSWIndex
 from nnpolicy.policies import NN2, guided_search, state_histories
 from nnpolicy.rollout.episodes import EVALUATE
@@ -164,30 +163,19 @@ def measure(policy: NN2, seconds: float) -> dict[str, Any]:
         insertion_us(HNSWIndex.from_keys, lambda index, k: index.add(k), keys),
         {"build_s": graph_build_s},
     )
-    saved_index, saved_config = policy.index, policy.config
-    policy.index = graph
-    engine = replace(policy.config.engine, guidance=GUIDANCE, guide_tolerance=TOLERANCE)
-    policy.config = replace(policy.config, engine=engine)
-    guide = guided_search.fresh_state(SIDE_BY_SIDE, GUIDANCE)
-    searched = {"queries": 0}
-    knn = graph.knn
-
-    def counted(q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        searched["queries"] += len(q)
-        return knn(q, k)
-
-    graph.knn = counted  # type: ignore[method-assign,assignment]
+    saved_index, policy.index = policy.index, graph
     try:
-        record(
-            "ours-hnsw-guided",
-            lambda q: guided_search.nearest(policy, q, guide),
-            designs["ours-hnsw"]["insert_us_per_tuple"],
-        )
+        with guided(policy, GUIDANCE, TOLERANCE) as searched:
+            guide = guided_search.fresh_state(SIDE_BY_SIDE, GUIDANCE)
+            record(
+                "ours-hnsw-guided",
+                lambda q: guided_search.nearest(policy, q, guide),
+                designs["ours-hnsw"]["insert_us_per_tuple"],
+            )
     finally:
-        policy.index, policy.config = saved_index, saved_config
-        del graph.knn
-    guided = designs["ours-hnsw-guided"]
-    guided["searched_share"] = searched["queries"] / ((guided["steps_timed"] + 1) * SIDE_BY_SIDE)
+        policy.index = saved_index
+    guided_row = designs["ours-hnsw-guided"]
+    guided_row["searched_share"] = searched[0] / ((guided_row["steps_timed"] + 1) * SIDE_BY_SIDE)
     designs["ours-default"]["insert_us_per_tuple"] = _default_insertion(policy)
     designs["ours-default"]["us_per_step"] += designs["ours-default"]["insert_us_per_tuple"]
     cheapest = min(designs[name]["us_per_step"] for name in RELATIVES)

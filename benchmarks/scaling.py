@@ -30,12 +30,11 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from buffers import acting_histories, cheetah_nn2, fill, resident_bytes
+from buffers import acting_histories, cheetah_nn2, fill, guided, resident_bytes
 from nnpolicy.index import INDEX_KINDS
 from nnpolicy.policies import NN2
 from nnpolicy.rollout.episodes import TRAIN
@@ -58,6 +57,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.guidance < 0 or args.guide_tolerance < 0:
         parser.error("--guidance and --guide-tolerance take values of 0 or more")
+    if args.max_tuples < 1_000:
+        parser.error("--max-tuples must be at least 1000, the first size measured")
     policy = cheetah_nn2(args.index)
     baseline = resident_bytes()
     rows: list[dict[str, Any]] = []
@@ -123,29 +124,13 @@ def collection_rate(policy: NN2, guidance: int, tolerance: float) -> tuple[float
     median rate: one collection at a small buffer lasts about a second, within the machine's
     noise); the share is the steps whose query reached the index (1 without guidance).
     """
-    config = policy.config
-    engine = replace(config.engine, guidance=guidance, guide_tolerance=tolerance)
-    policy.config = replace(config, engine=engine)
-    searched = [0]
-    knn = policy.index.knn
-
-    def counted(queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        searched[0] += len(queries)
-        return knn(queries, k)
-
-    if guidance:
-        policy.index.knn = counted  # type: ignore[method-assign]
-    try:
+    with guided(policy, guidance, tolerance) as searched:
         rates = []
         for _ in range(REPEATS):
             searched[0] = 0
             started = time.perf_counter()
             batch = policy.run_episodes(100, TRAIN, 2, explore=True)
             rates.append(sum(len(e.actions) for e in batch) / (time.perf_counter() - started))
-    finally:
-        if guidance:
-            del policy.index.knn
-        policy.config = config
     steps = sum(len(e.actions) for e in batch)
     return float(np.median(rates)), (searched[0] / steps if guidance else 1.0)
 

@@ -22,11 +22,11 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import nnpolicy  # noqa: F401  registers the tasks
+from buffers import guided
 from nnpolicy import threads
 from nnpolicy.analysis.stats import RATE, mean_ci
 from nnpolicy.experiments.run_folder import CHECKPOINT
@@ -53,13 +53,8 @@ def evaluate_with(policy: NNPolicy, kind: str | None) -> dict[str, Any]:
 
 def evaluate_guided(policy: NNPolicy, guidance: int, tolerance: float) -> dict[str, Any]:
     """Evaluate ``policy`` with its own index under successor-guided search, then restore it."""
-    config = policy.config
-    engine = replace(config.engine, guidance=guidance, guide_tolerance=tolerance)
-    policy.config = replace(config, engine=engine)
-    try:
+    with guided(policy, guidance, tolerance):
         return evaluate_with(policy, None)
-    finally:
-        policy.config = config
 
 
 def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]:
