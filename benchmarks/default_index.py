@@ -1,0 +1,168 @@
+"""What ``--index auto`` switching to the graph would change in the paper reproduction's NN-2 runs.
+
+Usage: python benchmarks/default_index.py --out FOLDER [--sweep docs/results/paper]
+                                          [--runs PATTERN,...] [--workers 2] [--json]
+
+``--index auto`` searches exactly below 10,000 keys and with the inverted file above. Its
+alternative is the same exact search below 10,000 keys and faiss's graph above (``AutoIndex``
+with ``approximate="hnsw"``). This script takes the Fig. 2 NN-2 runs of a committed sweep that
+use ``auto`` (its ``plan.json``: Reacher, Cart Pole with and without repeat, Double Pendulum,
+Mountain Car; Half-Cheetah already runs the graph) and trains each one twice into --out, side
+by side in one process pool: ``auto/`` as the code runs it today and ``graph/`` with the
+alternative. Both are timed in the same sweep; ``auto/`` must also reproduce the committed
+runs' metrics (wall time aside), which checks that the committed report matches the code.
+
+Printed per variant (task/variant, over its seeds): final success (the mean of each run's
+last 3 iterations) of each, their difference paired by seed, each with a 95% t-interval (and the
+difference at each sticky-action probability where the runs evaluate Table 1's); the
+summed wall time of each and their ratio; the buffer at the end. Stopped, the same command
+again resumes. --json prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nnpolicy.analysis.stats import FINAL_ITERATIONS, RATE, mean_ci
+from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments import backends
+from nnpolicy.experiments.paper_runs import RunRequest
+from nnpolicy.experiments.run_folder import read_metrics
+
+KINDS = ("auto", "graph")
+
+
+def graph_above_exact(kind: str, dim: int) -> Any:
+    """``make_index`` with ``auto`` meaning exact search below 10,000 keys, the graph above."""
+    from nnpolicy.index import AutoIndex, make_index
+
+    return AutoIndex(dim, approximate="hnsw") if kind == "auto" else make_index(kind, dim)
+
+
+def train(request: RunRequest, folder: str, kind: str) -> str:
+    """Train one run (in a spawned worker), with today's ``auto`` or the graph above it."""
+    from nnpolicy.index import make_index
+    from nnpolicy.policies import base
+
+    # set on every call: a pool's worker process goes on to other runs
+    base.make_index = graph_above_exact if kind == "graph" else make_index  # type: ignore[assignment]
+    return backends.execute(request, folder)
+
+
+def auto_requests(sweep: Path, patterns: list[str]) -> list[RunRequest]:
+    """The sweep's Fig. 2 NN-2 runs on ``--index auto`` whose names match ``patterns``."""
+    requests = [
+        r
+        for r in backends.read_plan(sweep / "plan.json")
+        if r.experiment == "fig2" and r.policy == "nn2" and r.config.engine.index == "auto"
+    ]
+    chosen = [r for r in requests if any(fnmatch.fnmatch(r.name, p) for p in patterns)]
+    if not chosen:
+        raise NNPolicyError(f"no Fig. 2 NN-2 run on --index auto in {sweep} matches --runs")
+    return chosen
+
+
+def final(rows: list[dict[str, float]]) -> float:
+    """A run's final success: the mean of its last iterations."""
+    return float(np.mean([r["eval_success_rate"] for r in rows[-FINAL_ITERATIONS:]]))
+
+
+def without_time(rows: list[dict[str, float]]) -> list[dict[str, float]]:
+    """The rows without their wall time, the one column that may differ between machines."""
+    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
+
+
+def summarise(requests: list[RunRequest], sweep: Path, out: Path) -> dict[str, Any]:
+    """Per variant: success and wall time of both indexes, paired by seed."""
+    variants: dict[str, list[RunRequest]] = {}
+    for request in requests:
+        variants.setdefault(f"{request.task}/{request.variant}", []).append(request)
+    summary: dict[str, Any] = {}
+    for name, group in variants.items():
+        rows = {kind: [read_metrics(out / kind / r.name) for r in group] for kind in KINDS}
+        committed = [read_metrics(sweep / "runs" / r.name) for r in group]
+        finals = {kind: [final(run) for run in rows[kind]] for kind in KINDS}
+        seconds = {
+            kind: sum(row["wall_time_s"] for run in rows[kind] for row in run) for kind in KINDS
+        }
+        summary[name] = {
+            "seeds": len(group),
+            "tuples_at_end": [int(run[-1]["buffer_size"]) for run in rows["graph"]],
+            "auto_success": mean_ci(finals["auto"], bounds=RATE),
+            "graph_success": mean_ci(finals["graph"], bounds=RATE),
+            "graph_minus_auto": mean_ci(np.subtract(finals["graph"], finals["auto"])),
+            "auto_wall_s": seconds["auto"],
+            "graph_wall_s": seconds["graph"],
+            "graph_over_auto_wall": seconds["graph"] / seconds["auto"],
+            "auto_matches_committed": all(
+                without_time(a) == without_time(c)
+                for a, c in zip(rows["auto"], committed, strict=True)
+            ),
+        }
+        sticky = {kind: [sticky_success(out / kind / r.name) for r in group] for kind in KINDS}
+        if all(sticky["auto"]):
+            summary[name]["sticky_graph_minus_auto"] = {
+                str(level): mean_ci(
+                    [g[level] - a[level] for a, g in zip(*sticky.values(), strict=True)]
+                )
+                for level in sticky["auto"][0]
+            }
+    return summary
+
+
+def sticky_success(folder: Path) -> dict[float, float]:
+    """The final policy's success at each sticky-action probability (Table 1), if evaluated."""
+    path = folder / backends.STICKY_FILE
+    if not path.is_file():
+        return {}
+    return {row["sticky"]: row["success_rate"] for row in json.loads(path.read_text())}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument("--out", type=Path, required=True, help="folder for the runs")
+    parser.add_argument("--sweep", type=Path, default=Path("docs/results/paper"))
+    parser.add_argument("--runs", default="*", help="shell patterns over run names")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+    try:
+        requests = auto_requests(args.sweep, args.runs.split(","))
+        backends.check_workers(args.workers, "local")
+    except NNPolicyError as error:
+        parser.error(str(error))
+    items = [(r, kind) for r in requests for kind in KINDS]  # the plan's order: longest first
+    backends.schedule(
+        items,
+        train,
+        lambda item: (item[0], str(args.out / item[1] / item[0].name), item[1]),
+        done=lambda item: backends.is_done(item[0], args.out / item[1] / item[0].name),
+        workers=args.workers,
+        on_done=lambda item: print(f"done {item[1]}/{item[0].name}", file=sys.stderr),
+    )
+    summary = summarise(requests, args.sweep, args.out)
+    if args.json:
+        print(json.dumps({"sweep": str(args.sweep), "variants": summary}, indent=1))
+        return
+    for name, row in summary.items():
+        print(
+            f"{name}: auto {row['auto_success'][0]:.3f}, graph {row['graph_success'][0]:.3f}, "
+            f"graph - auto {row['graph_minus_auto'][0]:+.3f} "
+            f"[{row['graph_minus_auto'][1]:+.3f}, {row['graph_minus_auto'][2]:+.3f}]; wall "
+            f"{row['auto_wall_s']:.0f} s / {row['graph_wall_s']:.0f} s "
+            f"({row['graph_over_auto_wall']:.2f}); committed reproduced: "
+            f"{row['auto_matches_committed']}"
+        )
+
+
+if __name__ == "__main__":
+    main()
