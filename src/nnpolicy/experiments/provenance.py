@@ -26,11 +26,36 @@ PACKAGES = (
 
 
 def machine() -> str:
-    """The machine it runs on: platform, architecture, CPUs and Python version."""
+    """The machine it runs on: platform, architecture, CPU model and count, the vector
+    instructions faiss runs, and the Python version.
+
+    The instructions are named because faiss's AVX2 and AVX-512 code add a distance's terms in
+    another order, so its last bits may differ, a near-tie between two stored histories may
+    break the other way, and runs that search may part ways between two hosts.
+    """
     return (
-        f"{platform.platform()}, {platform.machine()}, "
-        f"{os.cpu_count() or 1} CPUs, Python {platform.python_version()}"
+        f"{platform.platform()}, {platform.machine()}, {_cpu_model()}, "
+        f"{os.cpu_count() or 1} CPUs, faiss {_faiss_instructions()}, "
+        f"Python {platform.python_version()}"
     )
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as handle:
+            for line in handle:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "CPU model unknown"
+
+
+def _faiss_instructions() -> str:
+    import faiss
+
+    options = faiss.get_compile_options().split()
+    return " ".join(o for o in options if o.startswith(("AVX", "NEON", "SVE"))) or "generic"
 
 
 def versions() -> str:
