@@ -29,9 +29,9 @@ def machine() -> str:
     """The machine it runs on: platform, architecture, CPU model and count, the vector
     instructions faiss runs, and the Python version.
 
-    The instructions are named because faiss's AVX2 and AVX-512 code add a distance's terms in
-    another order, so its last bits may differ, a near-tie between two stored histories may
-    break the other way, and runs that search may part ways between two hosts.
+    The instructions are named because faiss's AVX2 and AVX-512 code paths need not agree on a
+    distance's last bits: a near-tie between two stored histories may break the other way, and
+    runs that search may part ways between two hosts.
     """
     return (
         f"{platform.platform()}, {platform.machine()}, {_cpu_model()}, "
