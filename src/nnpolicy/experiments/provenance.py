@@ -26,36 +26,42 @@ PACKAGES = (
 
 
 def machine() -> str:
-    """The machine it runs on: platform, architecture, CPU model and count, the vector
-    instructions faiss runs, and the Python version.
+    """The machine it runs on: platform, architecture, CPU model and count, the widest vector
+    instructions the CPU offers, and the Python version.
 
-    The instructions are named because faiss's AVX2 and AVX-512 code paths need not agree on a
-    distance's last bits: a near-tie between two stored histories may break the other way, and
-    runs that search may part ways between two hosts.
+    The CPU is named because numpy and faiss choose their vector code when they load, by what
+    the CPU offers, and runs of the same code and versions have been measured to part ways
+    between two hosts (docs/results.md, "Repeatable"; the cause is not found).
     """
+    model, vectors = _cpu()
     return (
-        f"{platform.platform()}, {platform.machine()}, {_cpu_model()}, "
-        f"{os.cpu_count() or 1} CPUs, faiss {_faiss_instructions()}, "
-        f"Python {platform.python_version()}"
+        f"{platform.platform()}, {platform.machine()}, {model} ({vectors}), "
+        f"{os.cpu_count() or 1} CPUs, Python {platform.python_version()}"
     )
 
 
-def _cpu_model() -> str:
+def _cpu(cpuinfo: str = "/proc/cpuinfo") -> tuple[str, str]:
+    """The CPU's model name and its widest vector instructions, from ``cpuinfo``."""
+    model, flags = platform.processor() or "CPU model unknown", set()
     try:
-        with open("/proc/cpuinfo") as handle:
+        with open(cpuinfo) as handle:
             for line in handle:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
+                name, _, value = line.partition(":")
+                if name.strip() == "model name":
+                    model = value.strip()
+                elif name.strip() in ("flags", "Features"):
+                    flags = set(value.split())
     except OSError:
         pass
-    return platform.processor() or "CPU model unknown"
-
-
-def _faiss_instructions() -> str:
-    import faiss
-
-    options = faiss.get_compile_options().split()
-    return " ".join(o for o in options if o.startswith(("AVX", "NEON", "SVE"))) or "generic"
+    for flag, label in (
+        ("avx512f", "AVX-512"),
+        ("avx2", "AVX2"),
+        ("sve", "SVE"),
+        ("asimd", "NEON"),
+    ):
+        if flag in flags:
+            return model, label
+    return model, "vector instructions unknown" if not flags else "no AVX2"
 
 
 def versions() -> str:
