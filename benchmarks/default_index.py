@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from nnpolicy.analysis.stats import FINAL_ITERATIONS, RATE, mean_ci
+from nnpolicy.analysis.stats import RATE, final_value, mean_ci
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import backends
 from nnpolicy.experiments.paper_runs import RunRequest
@@ -69,11 +69,6 @@ def auto_requests(sweep: Path, patterns: list[str]) -> list[RunRequest]:
     return chosen
 
 
-def final(rows: list[dict[str, float]]) -> float:
-    """A run's final success: the mean of its last iterations."""
-    return float(np.mean([r["eval_success_rate"] for r in rows[-FINAL_ITERATIONS:]]))
-
-
 def without_time(rows: list[dict[str, float]]) -> list[dict[str, float]]:
     """The rows without their wall time, the one column that may differ between machines."""
     return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
@@ -88,7 +83,9 @@ def summarise(requests: list[RunRequest], sweep: Path, out: Path) -> dict[str, A
     for name, group in variants.items():
         rows = {kind: [read_metrics(out / kind / r.name) for r in group] for kind in KINDS}
         committed = [read_metrics(sweep / "runs" / r.name) for r in group]
-        finals = {kind: [final(run) for run in rows[kind]] for kind in KINDS}
+        finals = {
+            kind: [final_value(run, "eval_success_rate") for run in rows[kind]] for kind in KINDS
+        }
         seconds = {
             kind: sum(row["wall_time_s"] for run in rows[kind] for row in run) for kind in KINDS
         }
