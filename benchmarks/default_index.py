@@ -10,7 +10,8 @@ use ``auto`` (its ``plan.json``: Reacher, Cart Pole with and without repeat, Dou
 Mountain Car; Half-Cheetah already runs the graph) and trains each one twice into --out, side
 by side in one process pool: ``auto/`` as the code runs it today and ``graph/`` with the
 alternative. Both are timed in the same sweep; ``auto/`` must also reproduce the committed
-runs' metrics (wall time aside), which checks that the committed report matches the code.
+runs' metrics (wall time aside), which checks that the committed report matches the code
+here; where it does not, the largest difference per metric column is printed with it.
 
 Printed per variant (task/variant, over its seeds): final success (the mean of each run's
 last 3 iterations) of each, their difference paired by seed, each with a 95% t-interval (and the
@@ -74,6 +75,22 @@ def without_time(rows: list[dict[str, float]]) -> list[dict[str, float]]:
     return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
 
 
+def largest_differences(
+    runs: list[list[dict[str, float]]], committed: list[list[dict[str, float]]]
+) -> dict[str, float]:
+    """Per metric column, the largest difference between a rerun and its committed run, over
+    every iteration and seed (only the columns that differ somewhere).
+    """
+    largest: dict[str, float] = {}
+    for run, original in zip(runs, committed, strict=True):
+        for row, old in zip(without_time(run), without_time(original), strict=True):
+            for column, value in row.items():
+                gap = abs(value - old[column])
+                if gap > largest.get(column, 0.0):
+                    largest[column] = gap
+    return largest
+
+
 def summarise(requests: list[RunRequest], sweep: Path, out: Path) -> dict[str, Any]:
     """Per variant: success and wall time of both indexes, paired by seed."""
     variants: dict[str, list[RunRequest]] = {}
@@ -102,6 +119,7 @@ def summarise(requests: list[RunRequest], sweep: Path, out: Path) -> dict[str, A
                 without_time(a) == without_time(c)
                 for a, c in zip(rows["auto"], committed, strict=True)
             ),
+            "auto_largest_differences_from_committed": largest_differences(rows["auto"], committed),
         }
         sticky = {kind: [sticky_success(out / kind / r.name) for r in group] for kind in KINDS}
         if all(sticky["auto"]):
