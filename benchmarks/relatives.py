@@ -1,6 +1,7 @@
 """NN-2's retrieval beside its nearest relatives' designs, on the same workload, in one run.
 
 Usage: python benchmarks/relatives.py [--json] [--sizes 10000,100000,1000000] [--seconds S]
+                                      [--index KIND]
 
 One NN-2 buffer on Sparse Half-Cheetah (state histories of 4 observations, 68 numbers) is filled
 with real random-action episodes of 200 steps (``buffers.fill``). At each size, NN-2 acts on
@@ -12,8 +13,9 @@ step (a batch of 100 a step), are the workload every design answers:
                        cores); its rebuild is paid once a 1,000-step episode (the task's
                        horizon), so per step it costs a thousandth of a build
   brute-force          exact search by brute force with faiss (IndexFlatL2), as MFEC and NEC do
-  ours-default         the index ``--index auto`` builds (exact below 10,000 keys, the
-                       inverted file above), as the policy grew it
+  ours-default         the index --index names (default ``auto``: exact below 10,000 keys,
+                       the inverted file above, the graph once its recall is below 0.99;
+                       ``auto-ivf`` keeps the inverted file), as the policy grew it
   ours-hnsw            ``--index hnsw``, the graph
   ours-hnsw-guided     the graph under successor-guided search (``--guidance 8
                        --guide-tolerance 0.1``), the steps answered in order so that each
@@ -42,7 +44,7 @@ from scipy.spatial import cKDTree
 
 from buffers import EPISODE_STEPS as EPISODE_STEPS_FILLED
 from buffers import cheetah_nn2, fill, guided, random_episodes
-from nnpolicy.index import HNSWIndex
+from nnpolicy.index import INDEX_KINDS, HNSWIndex
 from nnpolicy.policies import NN2, guided_search, state_histories
 from nnpolicy.rollout.episodes import EVALUATE
 
@@ -196,7 +198,7 @@ def _flat(keys: np.ndarray) -> Any:
 
 def _default_insertion(policy: NN2) -> float:
     """Microseconds per tuple of storing 1,000 more (five 200-step episodes) as NN-2 stores
-    them: into its buffer and the index ``--index auto`` grew (measured last: it grows them).
+    them: into its buffer and the index it grew (measured last: it grows them).
     """
     episodes = random_episodes(policy, INSERTED // EPISODE_STEPS_FILLED, 99_999)
     started = time.perf_counter()
@@ -211,8 +213,9 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--sizes", default="10000,100000,1000000")
     parser.add_argument("--seconds", type=float, default=5.0, help="search time per design")
+    parser.add_argument("--index", default="auto", choices=INDEX_KINDS, help="ours-default's")
     args = parser.parse_args()
-    policy = cheetah_nn2()
+    policy = cheetah_nn2(args.index)
     rows, iteration = [], 100
     for size in (int(s) for s in args.sizes.split(",")):
         iteration = fill(policy, size, iteration)

@@ -13,7 +13,8 @@ with real random-action episodes of 200 steps, and at each size (1e3, 1e4, ... u
                      empty policy, after freed pages are returned)
   bytes_per_tuple    the same, per stored tuple
   index              the index backend at that size (--index auto: exact below 10,000 keys,
-                     the inverted file above, retrained as the buffer grows)
+                     the inverted file above, retrained as the buffer grows, the graph once
+                     a build's recall is below 0.99; auto-ivf: never the graph)
 With --guidance K, each size also measures the same collection under successor-guided search
 (``--guidance K --guide-tolerance T``, on the same buffer and index):
   guided_collect_steps_s   its collection rate

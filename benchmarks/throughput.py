@@ -21,7 +21,9 @@ Prints a table (or, with --json, one JSON object) with:
   index_add_us_per_key_1e6   microseconds a key to add the acting histories to that index
   index_1e6                  what NN-2's index was at 1e6 tuples (backend, settings, recall)
 Stored tuples are real: state histories of random-action Half-Cheetah episodes. NN-2 searches
-with --index (default auto: exact below 10,000 tuples, the inverted file above; hnsw: a graph).
+with --index (default auto: exact below 10,000 tuples, the inverted file above, the graph once
+a build measures the inverted file's recall below 0.99; auto-ivf: the inverted file whatever its
+recall; hnsw: the graph from the first tuple).
 """
 
 from __future__ import annotations

@@ -31,7 +31,7 @@ def test_auto_index_switches_by_size_and_keeps_row_numbers():
 
 
 def test_make_index_kinds():
-    for kind in ("auto", "exact", "ivf", "hnsw", "bruteforce"):
+    for kind in ("auto", "auto-ivf", "exact", "ivf", "hnsw", "bruteforce"):
         index = make_index(kind, 4)
         index.add(np.eye(4))
         assert index.search(np.eye(4))[1].tolist() == [0, 1, 2, 3]
@@ -132,3 +132,40 @@ def test_a_saved_index_with_small_keys_in_a_cell_centred_far_off_restores():
     assert np.array_equal(live.search(queries)[1], restored.search(queries)[1])
     with pytest.raises(ValueError, match="keys"):
         AutoIndex(16, switch_at=1_000).restore(numbers, data, keys + 1.0)
+
+
+def test_auto_gives_way_to_the_graph_when_the_inverted_file_misses_its_recall_floor():
+    # isotropic 48-dimensional keys: no low-dimensional set for the cells to follow
+    keys = np.random.default_rng(7).standard_normal((3_000, 48))
+    live = AutoIndex(48, switch_at=2_000, recall_floor=0.99)
+    live.add(keys[:2_500])
+    described = live.describe()
+    assert described["backend"] == "hnsw" and described["replaced_ivf_recall"] < 0.99
+    assert described["recall"] > described["replaced_ivf_recall"]
+    live.add(keys[2_500:])  # stays the graph as it grows
+    numbers, data = live.state()
+    restored = AutoIndex(48, switch_at=2_000, recall_floor=0.99)
+    restored.restore(numbers, data, keys)
+    assert restored.describe() == live.describe()
+    queries = keys[::31] + 0.05
+    assert np.array_equal(live.search(queries)[1], restored.search(queries)[1])
+    with pytest.raises(ValueError, match="kind 'hnsw', not 'ivf'"):
+        AutoIndex(48, switch_at=2_000).restore(numbers, data, keys)  # auto-ivf never holds it
+    live.reset()
+    live.add(keys[:100])
+    assert live.describe()["backend"] == "exact" and live.approximate == "ivf"
+
+
+def test_auto_keeps_the_inverted_file_while_it_meets_its_recall_floor_and_auto_ivf_always():
+    keys = manifold_keys(12_000, seed=1)
+    floored = AutoIndex(20, switch_at=5_000, recall_floor=0.99)
+    floored.add(keys)
+    assert floored.describe()["backend"] == "ivf-sqfp16"
+    assert "replaced_ivf_recall" not in floored.describe()
+    isotropic = np.random.default_rng(7).standard_normal((2_500, 48))
+    kept = make_index("auto-ivf", 48)
+    kept.add(isotropic)
+    assert kept.describe()["backend"] == "exact"  # below 10,000 keys
+    kept = AutoIndex(48, switch_at=2_000)
+    kept.add(isotropic)
+    assert kept.describe()["backend"] == "ivf-sqfp16" and kept.describe()["recall"] < 0.99

@@ -137,6 +137,29 @@ def test_save_load_round_trip(tmp_path):
         NN1.load(tmp_path / "p")
 
 
+def test_a_saved_automatic_index_that_gave_way_to_the_graph_loads_as_the_graph(
+    tmp_path, monkeypatch
+):
+    from nnpolicy.index import AutoIndex
+    from nnpolicy.policies import base
+
+    # a floor above any recall: every build of the inverted file gives way to the graph
+    def early_switch(kind, dim):
+        assert kind == "auto"
+        return AutoIndex(dim, switch_at=100, recall_floor=1.01)
+
+    monkeypatch.setattr(base, "make_index", early_switch)
+    policy = NN2(POINT, NNConfig(train_episodes=40, eval_episodes=0, seed=2)).learn(2)
+    described = policy.index.describe()
+    assert described["backend"] == "hnsw" and described["replaced_ivf_recall"] <= 1.0
+    policy.save(tmp_path / "p")
+    saved = json.loads((tmp_path / "p" / "policy.json").read_text())["index"]
+    assert saved["backend"] == "hnsw" and saved["replaced_ivf_recall"] == 1.0
+    loaded = NNPolicy.load(tmp_path / "p")
+    assert loaded.index.describe() == described
+    assert loaded.evaluate(30) == policy.evaluate(30)
+
+
 @pytest.fixture
 def saved(tmp_path):
     NN1(POINT, NNConfig(train_episodes=40, eval_episodes=0, seed=2)).learn(2).save(tmp_path / "p")

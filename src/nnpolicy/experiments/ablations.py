@@ -107,8 +107,10 @@ ABLATIONS: tuple[Ablation, ...] = (
         "SparseHalfCheetah",
         "nn2",
         "default",
-        "the protocol as first reproduced (`--index auto`: exact search below 10,000 tuples, "
-        "the inverted file above); each final policy evaluated with both searches",
+        "the protocol as first reproduced (`--index auto-ivf`: exact search below 10,000 "
+        "tuples, the inverted file above, as `--index auto` was before its recall floor); each "
+        "final policy evaluated with both searches",
+        {"index": "auto-ivf"},
         search_check=True,
         seeds=3,  # about 35 s an iteration and 10 minutes of exact search per seed on one core
     ),

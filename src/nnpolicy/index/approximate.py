@@ -21,6 +21,12 @@ from nnpolicy.index.graph import HNSWIndex
 RECALL_QUERIES = 256
 APPROXIMATE = ("ivf", "hnsw")
 """The approximate indexes ``AutoIndex`` switches to."""
+RECALL_FLOOR = 0.99
+"""``--index auto``'s inverted file gives way to the graph once a build measures its recall
+below this: 3 or more of ``RECALL_QUERIES`` missed. Measured by ``benchmarks/auto_recall.py``:
+Sparse Reacher, Cart Pole and Double Pendulum's builds stay above it, Half-Cheetah's fall below
+it past 100,000 keys, where the graph was measured closer to exact and faster
+(``docs/speed.md``)."""
 
 
 class IVFIndex(FaissIndex):
@@ -217,6 +223,7 @@ class AutoIndex:
         nprobe: int = 8,
         growth: float = 4.0,
         approximate: str = "ivf",
+        recall_floor: float | None = None,
     ):
         if approximate not in APPROXIMATE:
             raise ValueError(f"approximate must be one of {', '.join(APPROXIMATE)}")
@@ -225,6 +232,10 @@ class AutoIndex:
         self.nprobe = nprobe
         self.growth = growth
         self.approximate = approximate
+        self.recall_floor = recall_floor
+        self._first_kind = approximate
+        self.replaced_recall: float | None = None
+        """The inverted file's recall at the build where the graph replaced it, if it did."""
         self._exact: FlatIndex | None = FlatIndex(dim)
         self._approx: IVFIndex | HNSWIndex | None = None
         self._trained_at = 0
@@ -258,6 +269,12 @@ class AutoIndex:
         self._exact = None
         self._removed_since_training = 0
         self._measure(keys)
+        assert self.recall is not None
+        if self.approximate == "ivf" and self.recall_floor is not None:
+            if self.recall < self.recall_floor:
+                self.replaced_recall = self.recall
+                self.approximate = "hnsw"
+                self._build(keys)
 
     def _measure(self, keys: np.ndarray) -> None:
         threads.apply(threads.share())
@@ -293,13 +310,17 @@ class AutoIndex:
         """Remove every key and go back to exact search."""
         self._exact, self._approx, self._trained_at = FlatIndex(self.dim), None, 0
         self.recall, self._removed_since_training = None, 0
+        self.approximate, self.replaced_recall = self._first_kind, None
 
     def describe(self) -> dict[str, Any]:
         """Which backend is active, and its measured recall once approximate."""
         if self._approx is None:
             return {"backend": "exact", "switch_at": self.switch_at}
         measured = "trained_on" if isinstance(self._approx, IVFIndex) else "measured_on"
-        return {**self._approx.describe(), "recall": self.recall, measured: self._trained_at}
+        described = {**self._approx.describe(), "recall": self.recall, measured: self._trained_at}
+        if self.replaced_recall is not None:
+            described["replaced_ivf_recall"] = self.replaced_recall
+        return described
 
     def state(self) -> tuple[dict[str, Any], bytes | None]:
         """What ``restore`` needs: plain numbers, and the approximate index if one is active.
@@ -315,6 +336,8 @@ class AutoIndex:
             "recall": self.recall,
             **self._approx.state_numbers(),
         }
+        if self.replaced_recall is not None:
+            numbers["replaced_ivf_recall"] = self.replaced_recall
         return numbers, self._approx.to_bytes()
 
     def restore(self, numbers: dict[str, Any], data: bytes, keys: np.ndarray) -> None:
@@ -323,11 +346,14 @@ class AutoIndex:
         ``keys`` are the buffer's keys in row order: the restored index must be of this kind,
         hold as many keys, of this dimension, and a sample of them read back must match.
         """
-        if numbers["backend"] != self.approximate:
-            raise ValueError(
-                f"it holds an index of kind {numbers['backend']!r}, not {self.approximate!r}"
-            )
-        kind = IVFIndex if self.approximate == "ivf" else HNSWIndex
+        backend = numbers["backend"]
+        # an automatic index whose inverted file fell below its recall floor holds the graph
+        may_hold = (
+            {self._first_kind, "hnsw"} if self.recall_floor is not None else {self._first_kind}
+        )
+        if backend not in may_hold:
+            raise ValueError(f"it holds an index of kind {backend!r}, not {self._first_kind!r}")
+        kind = IVFIndex if backend == "ivf" else HNSWIndex
         approx = kind.from_bytes(data, int(numbers["removed"]), int(numbers["next_id"]))
         if approx.dim != self.dim or len(approx) != len(keys):
             raise ValueError(
@@ -337,7 +363,9 @@ class AutoIndex:
         sample = np.unique(np.linspace(0, len(keys) - 1, min(len(keys), 64)).astype(np.int64))
         if not approx.matches(sample, keys[sample]):
             raise ValueError("the saved index does not hold the buffer's keys")
-        self._approx, self._exact = approx, None
+        self._approx, self._exact, self.approximate = approx, None, backend
+        replaced = numbers.get("replaced_ivf_recall")
+        self.replaced_recall = None if replaced is None else float(replaced)
         self._trained_at = int(numbers["trained_at"])
         self._removed_since_training = int(numbers["removed_since_training"])
         recall = numbers.get("recall")

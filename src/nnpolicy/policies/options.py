@@ -297,10 +297,11 @@ class Engine:
 
     index: str = option(
         "auto",
-        "Nearest-neighbour search: auto (exact below 10,000 keys, an inverted file above), "
-        "exact, ivf (the inverted file from the first key on), hnsw (a graph from the first key "
-        "on: closer to exact and faster than ivf at a million keys) or bruteforce (the numpy "
-        "reference).",
+        "Nearest-neighbour search: auto (exact below 10,000 keys, an inverted file above, the "
+        "graph instead once a build measures the inverted file's recall below 0.99), auto-ivf "
+        "(the same, keeping the inverted file whatever its recall), exact, ivf (the inverted "
+        "file from the first key on), hnsw (a graph from the first key on: closer to exact and "
+        "faster than ivf at a million keys) or bruteforce (the numpy reference).",
         Field("str", choices=INDEX_KINDS),
     )
     simulator: str = option(

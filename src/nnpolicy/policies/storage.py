@@ -69,8 +69,12 @@ INDEX_FIELDS = {
     "removed": Field("int", minimum=0, maximum=10**15, optional=True),
     "next_id": Field("int", minimum=0, maximum=10**15, optional=True),
     "recall": Field("float", minimum=0.0, maximum=1.0, optional=True),
+    "replaced_ivf_recall": Field("float", minimum=0.0, maximum=1.0, optional=True),
     "signature": Field("str", optional=True),
 }
+OPTIONAL_NUMBERS = ("recall", "replaced_ivf_recall")
+"""What an approximate index's state may lack: the second is there only once ``--index auto``
+replaced its inverted file by the graph."""
 
 
 def sha256(path: Path) -> str:
@@ -232,7 +236,7 @@ def read_meta(folder: Path) -> dict[str, Any]:
 def _check_index_state(index: dict[str, Any], meta_path: Path) -> None:
     check_fields(index, INDEX_FIELDS, f"{meta_path}, index_state")
     if index["backend"] in APPROXIMATE:
-        missing = [k for k in INDEX_FIELDS if k != "recall" and index.get(k) is None]
+        missing = [k for k in INDEX_FIELDS if k not in OPTIONAL_NUMBERS and index.get(k) is None]
         if missing:
             raise NNPolicyError(f"{meta_path}, index_state lacks {', '.join(missing)}")
         if not DATA_FILE.fullmatch(index["file"]) or not re.fullmatch(
