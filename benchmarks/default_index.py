@@ -3,15 +3,17 @@
 Usage: python benchmarks/default_index.py --out FOLDER [--sweep docs/results/paper]
                                           [--runs PATTERN,...] [--workers 2] [--json]
 
-``--index auto`` searches exactly below 10,000 keys and with the inverted file above. Its
-alternative is the same exact search below 10,000 keys and faiss's graph above (``AutoIndex``
-with ``approximate="hnsw"``). This script takes the Fig. 2 NN-2 runs of a committed sweep that
-use ``auto`` (its ``plan.json``: Reacher, Cart Pole with and without repeat, Double Pendulum,
-Mountain Car; Half-Cheetah already runs the graph) and trains each one twice into --out, side
-by side in one process pool: ``auto/`` as the code runs it today and ``graph/`` with the
-alternative. Both are timed in the same sweep; ``auto/`` must also reproduce the committed
-runs' metrics (wall time aside), which checks that the committed report matches the code
-here; where it does not, the largest difference per metric column is printed with it.
+``--index auto`` searches exactly below 10,000 keys and with the inverted file above (which it
+replaces by the graph only below its recall floor, a floor these runs' builds never reach:
+``benchmarks/auto_recall.py``). Its alternative is the same exact search below 10,000 keys and
+faiss's graph above (``AutoIndex`` with ``approximate="hnsw"``). This script takes the Fig. 2
+NN-2 runs of a committed sweep that use ``auto`` (its ``plan.json``: Reacher, Cart Pole with and
+without repeat, Double Pendulum, Mountain Car; Half-Cheetah already runs the graph) and trains
+each one twice into --out, side by side in one process pool: ``auto/`` as the code runs it today
+and ``graph/`` with the alternative. Both are timed in the same sweep; ``auto/`` must also
+reproduce the committed runs' metrics (wall time aside), which checks that the committed report
+matches the code here; where it does not, the largest difference per metric column is printed
+with it.
 
 Printed per variant (task/variant, over its seeds): final success (the mean of each run's
 last 3 iterations) of each, their difference paired by seed, each with a 95% t-interval (and the

@@ -35,9 +35,11 @@ FIG2_TASKS = tuple(task.name for task in TASKS if task.paper_task)
 GRAPH_SEARCH_TASKS = ("SparseHalfCheetah",)
 """Fig. 2 tasks whose NN-2 runs search faiss's graph (``index="hnsw"``) from the first tuple on.
 
-On Half-Cheetah, at a million tuples, the inverted file that ``index="auto"`` switches to finds
-the exact nearest history for about 78% of the states NN-2 meets and the graph for 99%; the
-graph is the closer stand-in for the paper's exact search (docs/results.md)."""
+On Half-Cheetah, at a million tuples, the inverted file finds the exact nearest history for
+about 78% of the states NN-2 meets and the graph for 99%; the graph is the closer stand-in for
+the paper's exact search (docs/results.md). ``index="auto"`` would search the inverted file
+until its recall floor (past 100,000 tuples there, docs/speed.md): the graph from the first
+tuple on is what the committed report's runs searched."""
 
 
 @dataclass(frozen=True)
