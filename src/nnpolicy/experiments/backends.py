@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import json
 import os
+import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
@@ -204,7 +206,12 @@ def schedule(
     if backend == "ray":
         _run_on_ray(pending, work, arguments, workers, ray_address, on_start, on_done)
         return
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+    with ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=get_context("spawn"),
+        initializer=_end_with,
+        initargs=(os.getpid(),),
+    ) as pool:
 
         def wait_local(handles: list[Any]) -> list[Any]:
             finished, _ = wait(handles, return_when=FIRST_COMPLETED)
@@ -220,6 +227,21 @@ def schedule(
             on_start,
             on_done,
         )
+
+
+def _end_with(sweep: int) -> None:
+    """Pool initializer: end this worker once the sweep's process ``sweep`` is gone.
+
+    A sweep killed by a signal it cannot handle leaves its workers running their runs, holding
+    those runs' folders, which a restarted sweep would then find in use.
+    """
+
+    def watch() -> None:
+        while os.getppid() == sweep:
+            time.sleep(1.0)
+        os._exit(1)  # the run folder's atomic writes leave it resumable
+
+    threading.Thread(target=watch, name="end-with-sweep", daemon=True).start()
 
 
 def _keep_running(
