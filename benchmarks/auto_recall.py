@@ -35,7 +35,7 @@ from nnpolicy.analysis.stats import final_value, mean_ci
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import backends
 from nnpolicy.experiments.paper_runs import RunRequest
-from nnpolicy.experiments.run_folder import read_metrics
+from nnpolicy.experiments.run_folder import read_metrics, without_clocks
 from nnpolicy.index import RECALL_FLOOR
 
 BUILDS = "index_builds"
@@ -117,7 +117,7 @@ def summarise(requests: list[RunRequest], sweep: Path, out: Path) -> dict[str, A
             "auto_replaces_at_keys": below[0]["keys"] if below else None,
             "final_success": final_value(rerun, "eval_success_rate"),
             "committed_final_success": final_value(committed, "eval_success_rate"),
-            "matches_committed": without_time(rerun) == without_time(committed),
+            "matches_committed": without_clocks(rerun) == without_clocks(committed),
         }
         variants.setdefault(f"{request.task}/{request.variant}", []).append(runs[request.name])
     differences = {
@@ -125,11 +125,6 @@ def summarise(requests: list[RunRequest], sweep: Path, out: Path) -> dict[str, A
         for name, group in variants.items()
     }
     return {"runs": runs, "rerun_minus_committed": differences}
-
-
-def without_time(rows: list[dict[str, float]]) -> list[dict[str, float]]:
-    """The rows without their wall time, the one column that may differ between machines."""
-    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
 
 
 def main() -> None:

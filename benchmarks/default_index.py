@@ -37,7 +37,7 @@ from nnpolicy.analysis.stats import RATE, final_value, mean_ci
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import backends
 from nnpolicy.experiments.paper_runs import RunRequest
-from nnpolicy.experiments.run_folder import read_metrics
+from nnpolicy.experiments.run_folder import read_metrics, without_clocks
 
 KINDS = ("auto", "graph")
 
@@ -72,11 +72,6 @@ def auto_requests(sweep: Path, patterns: list[str]) -> list[RunRequest]:
     return chosen
 
 
-def without_time(rows: list[dict[str, float]]) -> list[dict[str, float]]:
-    """The rows without their wall time, the one column that may differ between machines."""
-    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
-
-
 def largest_differences(
     runs: list[list[dict[str, float]]], committed: list[list[dict[str, float]]]
 ) -> dict[str, float]:
@@ -85,7 +80,7 @@ def largest_differences(
     """
     largest: dict[str, float] = {}
     for run, original in zip(runs, committed, strict=True):
-        for row, old in zip(without_time(run), without_time(original), strict=True):
+        for row, old in zip(without_clocks(run), without_clocks(original), strict=True):
             for column, value in row.items():
                 gap = abs(value - old[column])
                 if gap > largest.get(column, 0.0):
@@ -118,7 +113,7 @@ def summarise(requests: list[RunRequest], sweep: Path, out: Path) -> dict[str, A
             "graph_wall_s": seconds["graph"],
             "graph_over_auto_wall": seconds["graph"] / seconds["auto"],
             "auto_matches_committed": all(
-                without_time(a) == without_time(c)
+                without_clocks(a) == without_clocks(c)
                 for a, c in zip(rows["auto"], committed, strict=True)
             ),
             "auto_largest_differences_from_committed": largest_differences(rows["auto"], committed),

@@ -25,8 +25,6 @@ from pathlib import Path
 from typing import Any
 
 FOLDER = Path(__file__).resolve().parent.parent / "tests" / "fingerprint"
-CLOCKS = ("wall_time_s",)
-"""Metric columns that measure time, left out of the fingerprint."""
 
 BASE: dict[str, Any] = {"train_episodes": 20, "eval_episodes": 10, "batch_episodes": 10}
 REACHER, CAR, CARTPOLE = (
@@ -116,12 +114,9 @@ OPTION_RUNS: dict[str, tuple[str, str, dict[str, Any]]] = {
 ITERATIONS = 3
 
 
-def _without_clocks(row: dict[str, Any]) -> dict[str, Any]:
-    return {key: value for key, value in row.items() if key not in CLOCKS}
-
-
 def option_runs(names: list[str] | None = None) -> dict[str, list[dict[str, Any]]]:
     """The metrics of every run of ``OPTION_RUNS`` (or of ``names``), clocks aside."""
+    from nnpolicy.experiments.run_folder import without_clocks
     from nnpolicy.policies import NN1, NN2, NNConfig
 
     classes = {"nn1": NN1, "nn2": NN2}
@@ -131,7 +126,7 @@ def option_runs(names: list[str] | None = None) -> dict[str, list[dict[str, Any]
         config = NNConfig.from_dict({**BASE, **fields, "seed": 0})
         rows: list[dict[str, Any]] = []
         classes[kind](env_id, config).learn(ITERATIONS, callback=lambda m, r=rows: r.append(m))
-        found[name] = [_without_clocks(row) for row in rows]
+        found[name] = without_clocks(rows)
     return found
 
 
@@ -148,13 +143,14 @@ def reproduce_quick() -> dict[str, list[dict[str, Any]]]:
 
 def metrics_of_sweep(folder: Path) -> dict[str, list[dict[str, Any]]]:
     """Every ``runs/**/metrics.jsonl`` of a sweep folder, clocks aside, by run name."""
+    from nnpolicy.experiments.run_folder import without_clocks
+
     runs = folder / "runs"
     found = {}
     for path in sorted(runs.rglob("metrics.jsonl")):
         lines = path.read_text().splitlines()
-        found[str(path.parent.relative_to(runs))] = [
-            _without_clocks(json.loads(line)) for line in lines if line.strip()
-        ]
+        rows = [json.loads(line) for line in lines if line.strip()]
+        found[str(path.parent.relative_to(runs))] = without_clocks(rows)
     return found
 
 

@@ -26,6 +26,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from nnpolicy.experiments.run_folder import without_clocks
+
 SCALE = {
     "seeds": 2,
     "iterations": {
@@ -82,11 +84,6 @@ def rows_written(root: Path) -> int:
         except FileNotFoundError:  # a folder being built was renamed into place meanwhile
             continue
     return count
-
-
-def without_time(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The rows without their wall time, the one column that may differ."""
-    return [{k: v for k, v in row.items() if k != "wall_time_s"} for row in rows]
 
 
 def round_trip(address: str, calls: int = 200) -> dict[str, float]:
@@ -172,12 +169,12 @@ def main() -> None:
         if path.is_dir()
     ]
     result["identical"] = sorted(on_ray) == sorted(on_pool) and all(
-        without_time(on_ray[name]) == without_time(on_pool[name]) for name in on_pool
+        without_clocks(on_ray[name]) == without_clocks(on_pool[name]) for name in on_pool
     )
     result["differing_runs"] = [
         name
         for name in on_pool
-        if without_time(on_ray.get(name, [])) != without_time(on_pool[name])
+        if without_clocks(on_ray.get(name, [])) != without_clocks(on_pool[name])
     ]
     print(json.dumps(result, indent=1))
     ok = result["ray_exit_code"] == 0 and result["local_exit_code"] == 0 and result["identical"]

@@ -15,7 +15,7 @@ from nnpolicy.cli import main
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.backends import is_done
 from nnpolicy.experiments.paper_runs import FIG2_TASKS, FULL, QUICK, paper_suite
-from nnpolicy.experiments.run_folder import read_metrics
+from nnpolicy.experiments.run_folder import read_metrics, without_clocks
 from nnpolicy.reproduction import reproduce
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -47,10 +47,7 @@ def table1_sweep(tmp_path_factory):
 
 
 def metrics_without_time(folder):
-    rows = read_metrics(folder)
-    for row in rows:
-        row.pop("wall_time_s")
-    return rows
+    return without_clocks(read_metrics(folder))
 
 
 def test_the_suites_hold_every_experiment_at_five_seeds():

@@ -195,6 +195,15 @@ def read_metrics(folder: Path) -> list[dict[str, float]]:
     return _read_rows(folder, _checkpoint_iterations(folder))
 
 
+CLOCK_COLUMNS = ("wall_time_s",)
+"""Metric columns that measure time: the only ones two runs of the same seed may differ in."""
+
+
+def without_clocks(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The metric rows without their clock columns, to compare two runs of the same seed."""
+    return [{k: v for k, v in row.items() if k not in CLOCK_COLUMNS} for row in rows]
+
+
 def _jsonl(rows: list[dict[str, float]]) -> str:
     return "".join(json.dumps(row) + "\n" for row in rows)
 
