@@ -24,9 +24,9 @@ APPROXIMATE = ("ivf", "hnsw")
 RECALL_FLOOR = 0.99
 """``--index auto``'s inverted file gives way to the graph once a build measures its recall
 below this: 3 or more of ``RECALL_QUERIES`` missed. Measured by ``benchmarks/auto_recall.py``:
-Sparse Reacher, Cart Pole and Double Pendulum's builds stay above it, Half-Cheetah's fall below
-it past 100,000 keys, where the graph was measured closer to exact and faster
-(``docs/speed.md``)."""
+the builds of Sparse Reacher, Cart Pole and Double Pendulum's NN-2 runs stay above it,
+Half-Cheetah's fall below it at 160,000 keys on some seeds, where the graph was measured closer
+to exact and faster (``docs/speed.md``)."""
 
 
 class IVFIndex(FaissIndex):
