@@ -38,8 +38,8 @@ GRAPH_SEARCH_TASKS = ("SparseHalfCheetah",)
 On Half-Cheetah, at a million tuples, the inverted file finds the exact nearest history for
 about 78% of the states NN-2 meets and the graph for 99%; the graph is the closer stand-in for
 the paper's exact search (docs/results.md). ``index="auto"`` would search the inverted file
-until its recall floor (past 100,000 tuples there, docs/speed.md): the graph from the first
-tuple on is what the committed report's runs searched."""
+until its recall floor (at 160,000 tuples on some seeds there, docs/speed.md): the graph from
+the first tuple on is what the committed report's runs searched."""
 
 
 @dataclass(frozen=True)

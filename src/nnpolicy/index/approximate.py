@@ -270,11 +270,11 @@ class AutoIndex:
         self._removed_since_training = 0
         self._measure(keys)
         assert self.recall is not None
-        if self.approximate == "ivf" and self.recall_floor is not None:
-            if self.recall < self.recall_floor:
-                self.replaced_recall = self.recall
-                self.approximate = "hnsw"
-                self._build(keys)
+        floor = self.recall_floor
+        if self.approximate == "ivf" and floor is not None and self.recall < floor:
+            self.replaced_recall = self.recall
+            self.approximate = "hnsw"
+            self._build(keys)
 
     def _measure(self, keys: np.ndarray) -> None:
         threads.apply(threads.share())
