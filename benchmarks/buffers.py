@@ -43,8 +43,9 @@ def random_episodes(policy: NNPolicy, count: int, iteration: int) -> list[Episod
 
 
 @contextlib.contextmanager
-def guided(policy: NNPolicy, guidance: int, tolerance: float) -> Iterator[list[int]]:
-    """``policy`` under successor-guided search (``--guidance K --guide-tolerance T``).
+def guided(policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0) -> Iterator[list[int]]:
+    """``policy`` under successor-guided search (``--guidance K --guide-tolerance T
+    --guide-ef E``).
 
     Yields a one-element list that counts the queries that guided search sent on to the
     policy's index meanwhile (without guidance every step searches, and none is counted). The
@@ -52,20 +53,28 @@ def guided(policy: NNPolicy, guidance: int, tolerance: float) -> Iterator[list[i
     """
     config, index = policy.config, policy.index
     policy.config = replace(
-        config, engine=replace(config.engine, guidance=guidance, guide_tolerance=tolerance)
+        config,
+        engine=replace(config.engine, guidance=guidance, guide_tolerance=tolerance, guide_ef=ef),
     )
     searched = [0]
-    knn = index.knn
+    knn, knn_from = index.knn, index.knn_from
 
     def counted(queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         searched[0] += len(queries)
         return knn(queries, k)
 
+    def counted_from(
+        queries: np.ndarray, k: int, starts: np.ndarray, ef: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        searched[0] += len(queries)
+        return knn_from(queries, k, starts, ef)
+
     index.knn = counted  # type: ignore[method-assign]
+    index.knn_from = counted_from  # type: ignore[method-assign]
     try:
         yield searched
     finally:
-        del index.knn  # the class's method again
+        del index.knn, index.knn_from  # the class's methods again
         policy.config = config
 
 

@@ -96,3 +96,72 @@ def test_make_index_hnsw_is_a_graph_from_the_first_key():
     index.add(np.eye(4))
     assert index.describe()["backend"] == "hnsw"
     assert index.search(np.eye(4))[1].tolist() == [0, 1, 2, 3]
+
+
+def walk_keys(count, dim=16, seed=0):
+    """A random walk: consecutive keys near each other, as NN-2's stored histories are."""
+    rng = np.random.default_rng(seed)
+    return np.cumsum(0.1 * rng.standard_normal((count, dim)), axis=0).astype(np.float32)
+
+
+def test_a_search_begun_next_to_the_answer_finds_it_with_few_candidates():
+    keys = walk_keys(20_000)
+    index = HNSWIndex.from_keys(keys)
+    queries = keys[5_000:5_200] + 0.02 * np.random.default_rng(1).standard_normal((200, 16))
+    reference = BruteForceIndex(16)
+    reference.add(keys)
+    _, exact = reference.knn(queries, 3)
+    starts = np.arange(5_000, 5_200)[:, None] + np.array([[1, 1, -1, 20_000]])  # -1, twice, past
+    distances, rows = index.knn_from(queries, 3, starts, ef=4)
+    assert np.mean(rows[:, 0] == exact[:, 0]) >= 0.99
+    assert np.all(rows[:, 0] != rows[:, 1])  # a start given twice is reported once
+    np.testing.assert_allclose(
+        distances,
+        ((keys[rows] - queries[:, None, :].astype(np.float32)) ** 2).sum(axis=2),
+        rtol=1e-4,
+    )
+
+
+def test_a_query_without_a_start_is_searched_from_the_top():
+    keys = walk_keys(5_000, seed=2)
+    index = HNSWIndex.from_keys(keys)
+    starts = np.full((3, 4), -1)
+    starts[1] = 7
+    d_top, r_top = index.knn(keys[[10, 20, 30]], 2)
+    d, r = index.knn_from(keys[[10, 20, 30]], 2, starts, ef=32)
+    np.testing.assert_array_equal(r[[0, 2]], r_top[[0, 2]])
+    np.testing.assert_array_equal(d[[0, 2]], d_top[[0, 2]])
+    assert r[1, 0] == 20
+
+
+def test_a_begun_search_answers_live_rows_after_eviction():
+    keys = walk_keys(6_000, seed=3)
+    index = HNSWIndex.from_keys(keys)
+    index.remove_first(2_000)  # dead, still in the graph
+    starts = np.arange(2_000)[:, None]  # live rows 0..1999, the keys 2000..3999
+    _, rows = index.knn_from(keys[:2_000], 3, starts, ef=8)  # queries where the dead keys are
+    assert rows.min() >= 0 and rows.max() < 4_000
+    _, rows = index.knn_from(keys[2_000:4_000], 1, starts, ef=8)
+    assert np.mean(rows[:, 0] == np.arange(2_000)) >= 0.99
+
+
+@pytest.mark.parametrize("kind", ["exact", "auto", "ivf", "bruteforce"])
+def test_an_index_that_does_not_walk_its_keys_answers_as_knn(kind):
+    keys = walk_keys(3_000, seed=4)
+    index = make_index(kind, 16)
+    index.add(keys)
+    starts = np.tile(np.arange(5), (10, 1))
+    expected = index.knn(keys[100:110], 4)
+    found = index.knn_from(keys[100:110], 4, starts, ef=2)
+    np.testing.assert_array_equal(found[1], expected[1])
+
+
+def test_auto_begins_its_search_at_the_starts_once_it_is_the_graph():
+    keys = walk_keys(20_000, seed=5)
+    index = AutoIndex(16, switch_at=1, approximate="hnsw")
+    index.add(keys)
+    queries = keys[9_000:9_100] + 0.01
+    _, rows = index.knn_from(queries, 1, np.arange(9_000, 9_100)[:, None], ef=1)
+    reference = BruteForceIndex(16)
+    reference.add(keys)
+    assert np.mean(rows[:, 0] == reference.search(queries)[1]) >= 0.95

@@ -71,7 +71,7 @@ def test_an_option_set_to_its_default_leaves_its_group_absent():
 
 def test_every_option_has_a_flag_help_rule_and_section():
     flags = [option.flag for option in OPTIONS]
-    assert len(flags) == len(set(flags)) == len(NNConfig().flat()) == 41
+    assert len(flags) == len(set(flags)) == len(NNConfig().flat()) == 42
     assert all(option.help and option.rule for option in OPTIONS)
     paper = [option.flag for option in OPTIONS if option.section == PAPER]
     assert paper[:3] == ["threshold", "train_episodes", "eval_episodes"] and len(paper) == 12
@@ -122,6 +122,10 @@ def test_a_combination_that_makes_no_sense_is_one_line(build, message):
     assert "\n" not in str(caught.value)
 
 
+ADDED_SINCE = {"engine": {"guide_ef": 0}}
+"""Options added after the committed run folders were written, with the default they load with."""
+
+
 def test_every_committed_config_still_loads_and_keeps_its_values():
     configs = []
     for path in sorted(RESULTS.rglob("*.json")):
@@ -136,7 +140,11 @@ def test_every_committed_config_still_loads_and_keeps_its_values():
         config = NNConfig.from_dict(data)
         if any(isinstance(value, dict) for value in data.values()):  # the nested form
             nested += 1
-            assert config.to_dict() == data
+            written = config.to_dict()
+            for group, added in ADDED_SINCE.items():  # options newer than the file: defaults
+                if isinstance(data.get(group), dict):
+                    assert {k: written[group].pop(k) for k in added} == added
+            assert written == data
         else:  # the flat form of older files
             assert config.flat() == {**NNConfig().flat(), **data}
         assert kind == "ppo" or config.refusal(kind) is None

@@ -18,8 +18,8 @@ def trained():
     return NN2(REACHER, NNConfig(seed=0, train_episodes=60, engine=Engine(index="exact"))).learn(4)
 
 
-def guided(policy, guidance=8, tolerance=0.1):
-    engine = Engine(index="exact", guidance=guidance, guide_tolerance=tolerance)
+def guided(policy, guidance=8, tolerance=0.1, index="exact", ef=0):
+    engine = Engine(index=index, guidance=guidance, guide_tolerance=tolerance, guide_ef=ef)
     copy = NN2(REACHER, dataclasses.replace(policy.config, engine=engine))
     copy.buffer = policy.buffer
     copy.rebuild_index()
@@ -94,3 +94,51 @@ def test_guidance_is_refused_where_it_means_nothing():
         NN1(REACHER, NNConfig(engine=Engine(guidance=4)))
     with pytest.raises(NNPolicyError, match="with neighbours above 1 leave it 0"):
         NNConfig(engine=Engine(guidance=4), nn2=NN2Retrieval(neighbours=3))
+
+
+def test_steps_begun_at_the_successors_of_the_graph_find_the_exact_nearest(trained):
+    policy = guided(trained, tolerance=-1.0, index="hnsw", ef=8)
+    keys, steps, exact, begun = policy.index_keys(0), 0, 0, 0
+    original, knn_from = guided_search.nearest, policy.index.knn_from
+
+    def checked(p, queries, guide):
+        nonlocal steps, exact
+        answer = original(p, queries, guide)
+        distances = ((keys[None] - p.weighted(queries)[:, None]) ** 2).sum(axis=2)
+        steps += len(queries)
+        found = distances[np.arange(len(queries)), answer]
+        exact += int((found <= distances.min(axis=1) * (1 + 1e-6)).sum())
+        return answer
+
+    def counted(queries, k, starts, ef):
+        nonlocal begun
+        assert ef == 8 and (starts >= 0).all()
+        begun += len(queries)
+        return knn_from(queries, k, starts, ef)
+
+    policy.index.knn_from = counted
+    try:
+        guided_search.nearest = checked
+        episodes = policy.run_episodes(10, EVALUATE, 7, explore=False)
+    finally:
+        guided_search.nearest = original
+    first_steps = len(episodes)  # no successors yet: searched from the graph's top
+    assert begun == steps - first_steps  # tolerance -1: no step is answered without a search
+    assert exact / steps >= 0.99
+
+
+def test_begun_guided_runs_on_the_graph_resume_as_uninterrupted(tmp_path):
+    engine = Engine(index="hnsw", guidance=4, guide_tolerance=-1.0, guide_ef=8)
+    config = NNConfig(seed=1, train_episodes=30, eval_episodes=10, engine=engine)
+    rows = [[], []]
+    NN2(REACHER, config).learn(3, callback=rows[0].append)
+    first = NN2(REACHER, config).learn(2)
+    first.save(tmp_path / "p")
+    NNPolicy.load(tmp_path / "p").learn(1, callback=rows[1].append)
+    strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows[0]]
+    assert strip[-1] == {k: v for k, v in rows[1][-1].items() if k != "wall_time_s"}
+
+
+def test_guide_ef_without_guidance_is_refused():
+    with pytest.raises(NNPolicyError, match="set guidance above 0 too"):
+        NNConfig(engine=Engine(guide_ef=16))

@@ -293,6 +293,14 @@ class AutoIndex:
         assert active is not None
         return active.knn(queries, k)
 
+    def knn_from(
+        self, queries: np.ndarray, k: int, starts: np.ndarray, ef: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``knn``, begun at ``starts`` once the active backend is the graph."""
+        active = self._approx if self._approx is not None else self._exact
+        assert active is not None
+        return active.knn_from(queries, k, starts, ef)
+
     def remove_first(self, count: int) -> None:
         """Remove the ``count`` oldest keys, from whichever backend is active."""
         if self._approx is None:

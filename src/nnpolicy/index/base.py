@@ -33,6 +33,17 @@ class NeighbourIndex(Protocol):
         """
         ...
 
+    def knn_from(
+        self, queries: np.ndarray, k: int, starts: np.ndarray, ef: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """As ``knn``, but a search that walks the keys may begin at the rows ``starts``.
+
+        ``starts`` (b, s): for each query, stored rows believed near it (-1: none), and ``ef``
+        the candidates such a search keeps. Only the graph index walks its keys; the others
+        answer as ``knn`` does and ignore the hint.
+        """
+        ...
+
     def reset(self) -> None:
         """Remove every key."""
         ...

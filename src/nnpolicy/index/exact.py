@@ -48,6 +48,12 @@ class FaissIndex:
         distances, rows = self._index.search(as_keys(queries, self.dim), k)
         return distances, rows.astype(np.int64)
 
+    def knn_from(
+        self, queries: np.ndarray, k: int, starts: np.ndarray, ef: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``knn``: this index does not walk its keys, so it has no use for starting rows."""
+        return self.knn(queries, k)
+
     def all_keys(self) -> np.ndarray:
         """Every stored key, in row order."""
         return self._index.reconstruct_n(0, len(self))
@@ -106,6 +112,12 @@ class BruteForceIndex:
         distances = ((queries[:, None, :] - self._keys[None, :, :]) ** 2).sum(axis=2)
         rows = np.argsort(distances, axis=1, kind="stable")[:, :k]
         return np.take_along_axis(distances, rows, axis=1), rows.astype(np.int64)
+
+    def knn_from(
+        self, queries: np.ndarray, k: int, starts: np.ndarray, ef: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``knn`` (exact: starting rows change nothing)."""
+        return self.knn(queries, k)
 
     def reset(self) -> None:
         """Remove every key."""

@@ -105,6 +105,76 @@ class HNSWIndex(FaissIndex):
             ids[missing] = rows + self._removed
         return distances, ids.astype(np.int64) - self._removed
 
+    def knn_from(
+        self, queries: np.ndarray, k: int, starts: np.ndarray, ef: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Approximate ``k`` nearest live keys, each query's search begun at its ``starts``.
+
+        The search skips the graph's upper layers and walks its bottom layer from the given
+        rows (faiss's ``search_level_0``, every start a candidate at once), keeping ``ef``
+        candidates. Begun next to the answer, it needs fewer candidates than a search from the
+        graph's top for the same recall (``benchmarks/started_search.py``). A query without a
+        valid start is searched from the top, as ``knn`` does.
+        """
+        k = check_k(k, len(self))
+        keys = as_keys(queries, self.dim)
+        starts = np.asarray(starts, dtype=np.int64).reshape(len(keys), -1)
+        # a start given twice would be reported twice: keep one of each
+        starts = np.sort(np.where((starts >= 0) & (starts < len(self)), starts, -1), axis=1)
+        valid = starts >= 0
+        valid[:, 1:] &= starts[:, 1:] != starts[:, :-1]
+        begun = np.flatnonzero(valid.any(axis=1))
+        distances = np.empty((len(keys), k), dtype=np.float32)
+        ids = np.full((len(keys), k), -1, dtype=np.int64)
+        top = np.setdiff1d(np.arange(len(keys)), begun)
+        if len(top):
+            distances[top], rows = self.knn(keys[top], k)
+            ids[top] = rows + self._removed
+        if len(begun):
+            distances[begun], ids[begun] = self._walk_from(
+                keys[begun], starts[begun], valid[begun], ef, k
+            )
+        missing = np.flatnonzero((ids < 0).any(axis=1))
+        if len(missing):
+            distances[missing], rows = faiss.knn(keys[missing], self.all_keys(), k)
+            ids[missing] = rows + self._removed
+        return distances, ids - self._removed
+
+    def _walk_from(
+        self, keys: np.ndarray, starts: np.ndarray, valid: np.ndarray, ef: int, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The bottom-layer search of ``knn_from``: squared distances and faiss ids, (b, k)."""
+        keys = np.ascontiguousarray(keys)
+        # faiss stops at the first -1: valid starts first, nearest first
+        entry = np.where(valid, starts + self._removed, -1)
+        stored = self._index.reconstruct_batch(np.where(valid, entry, self._removed).ravel())
+        near = ((stored.reshape(*entry.shape, -1) - keys[:, None, :]) ** 2).sum(axis=2)
+        near = np.where(valid, near, np.inf)
+        order = np.argsort(near, axis=1, kind="stable")
+        entry = np.ascontiguousarray(np.take_along_axis(entry, order, axis=1), dtype=np.int32)
+        near = np.ascontiguousarray(np.take_along_axis(near, order, axis=1), dtype=np.float32)
+        params = faiss.SearchParametersHNSW(efSearch=max(int(ef), k))  # type: ignore[call-arg]
+        if self._removed:
+            # the selector must outlive the call: the parameters only point to it
+            live = faiss.IDSelectorRange(self._removed, int(self._index.ntotal))
+            params.sel = live
+        found_d = np.empty((len(keys), k), dtype=np.float32)
+        found = np.empty((len(keys), k), dtype=np.int64)
+        self.use_threads_for(len(keys))
+        self._index.search_level_0(
+            len(keys),
+            faiss.swig_ptr(keys),
+            k,
+            faiss.swig_ptr(entry),
+            faiss.swig_ptr(near),
+            faiss.swig_ptr(found_d),
+            faiss.swig_ptr(found),
+            entry.shape[1],
+            2,  # every start a candidate of one search (1: one search per start)
+            params,
+        )
+        return found_d, found
+
     def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Approximate nearest live key of each query, never a missing one."""
         if len(self) == 0:

@@ -161,6 +161,11 @@ class NNConfig:
             problems.append(
                 "guidance follows the one nearest history; with neighbours above 1 leave it 0"
             )
+        if self.engine.guide_ef > 0 and self.engine.guidance == 0:
+            problems.append(
+                "guide_ef starts the searches of successor-guided search; set guidance above 0 "
+                "too, or leave guide_ef 0"
+            )
         if nn1 is not None and nn1.replan_drift is not None:
             judged = [flag for flag in ("choose", "prune_unreliable") if _changed(nn1, flag)]
             if judged:

@@ -7,7 +7,10 @@ the key space, the successors of the previous step's ``guidance`` nearest histor
 takes the nearest of them when its distance is at most ``1 + guide_tolerance`` times the
 previous step's nearest distance; any other row searches the index, and its ``guidance``
 nearest become the next step's candidates. The test is a bet, not a bound: how often its
-answer is the exact nearest history is measured (``benchmarks/guided_search.py``).
+answer is the exact nearest history is measured (``benchmarks/guided_search.py``). With
+``guide_ef``, a row that searches begins the graph's search at its successors
+(``knn_from``), which needs fewer candidates for the same recall
+(``benchmarks/started_search.py``).
 
 Each row's guidance state travels in NN-2's retrieval state after its history: the candidate
 rows (as numbers, -1 for none) and the previous nearest distance, so that a state returned by
@@ -79,7 +82,14 @@ def nearest(policy: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
     searched = np.flatnonzero(~taken)
     if len(searched):
         count = min(k, len(policy.index))
-        squared, found = policy.index.knn(weighted[searched], count)
+        ef = policy.config.engine.guide_ef
+        if ef > 0 and len(have):
+            # the rows with successors begin the graph's search at them
+            starts = np.full((len(guide), k), -1, dtype=np.int64)
+            starts[have] = candidates
+            squared, found = policy.index.knn_from(weighted[searched], count, starts[searched], ef)
+        else:
+            squared, found = policy.index.knn(weighted[searched], count)
         answer[searched] = found[:, 0]
         guide[searched, :k] = np.pad(found, ((0, 0), (0, k - count)), constant_values=-1)
         guide[searched, k] = np.sqrt(np.maximum(squared[:, 0], 0.0))

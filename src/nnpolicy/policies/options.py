@@ -322,8 +322,17 @@ class Engine:
     guide_tolerance: float = option(
         0.0,
         "guidance above 0: how much further than the previous step's nearest history a "
-        "successor may lie and still be taken (0: no further).",
-        Field("float", minimum=0.0, maximum=100.0),
+        "successor may lie and still be taken (0: no further; -1: only at distance 0, so that "
+        "every other step searches the index).",
+        Field("float", minimum=-1.0, maximum=100.0),
+    )
+    guide_ef: int = option(
+        0,
+        "guidance above 0, on the graph index (hnsw, or auto once it builds the graph): a step "
+        "the successors do not answer searches the graph's bottom layer from them, keeping "
+        "this many candidates (faiss's efSearch). 0: it searches the whole graph from its top "
+        "with the graph's own 32.",
+        Field("int", minimum=0, maximum=10_000),
     )
 
 

@@ -1,0 +1,151 @@
+"""NN-2's search begun at the successors (``--guidance K --guide-ef E``) against the graph's own
+search, on the Half-Cheetah histories NN-2 meets, at growing buffers, measured in one run.
+
+Usage: python benchmarks/started_search.py [--sizes 100000,1000000] [--json]
+
+One NN-2 buffer on Sparse Half-Cheetah (the graph index, ``--index hnsw``) is filled with real
+random-action episodes of 200 steps. At each size, one Gymnasium ``HalfCheetah-v5`` is stepped
+for its rate, and then each setting of SETTINGS is measured on the same buffer and graph:
+  collect_steps_s   NN-2 training collection (100 exploring episodes, one batched query a step,
+                    the median of 3 collections of the same episodes)
+  over_gym_step_rate   collect_steps_s over that size's gym_step_rate_steps_s
+  searched_share    the share of those evaluation steps whose query reached the index (1
+                    without guidance)
+  recall            the share of the steps of 100 evaluation episodes (noise off) whose answer
+                    is at the exact nearest distance, each checked against exact search of the
+                    same history
+The settings: the graph searched from its top every step (the policy's own search, 32
+candidates); every step begun at the successors of the previous step's 8 nearest (tolerance
+-1: no step is answered by the successors alone) keeping 16 or 24 candidates; and successors
+taken at tolerance -0.1 or 0, the other steps begun at them with 16. Each row also goes to
+stderr (to stdout without --json) as soon as it is measured.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import faiss
+import numpy as np
+
+from buffers import cheetah_nn2, fill, guided
+from nnpolicy.policies import NN2, guided_search
+from nnpolicy.rollout.episodes import EVALUATE, TRAIN
+from throughput import gym_step_rate
+
+SETTINGS: tuple[tuple[str, int, float, int], ...] = (
+    ("the graph from its top", 0, 0.0, 0),
+    ("begun at the successors, 16 candidates", 8, -1.0, 16),
+    ("begun at the successors, 24 candidates", 8, -1.0, 24),
+    ("successors at tolerance -0.1, else begun there with 16", 8, -0.1, 16),
+    ("successors at tolerance 0, else begun there with 16", 8, 0.0, 16),
+)
+"""(name, guidance K, tolerance T, guide_ef E) of each setting measured."""
+REPEATS = 3
+
+
+def collection_rate(policy: NN2) -> float:
+    """Median steps/s of ``REPEATS`` collections of the same 100 exploring episodes."""
+    rates = []
+    for _ in range(REPEATS):
+        started = time.perf_counter()
+        batch = policy.run_episodes(100, TRAIN, 2, explore=True)
+        rates.append(sum(len(e.actions) for e in batch) / (time.perf_counter() - started))
+    return float(np.median(rates))
+
+
+def recall(policy: NN2, guidance: int) -> tuple[float, int]:
+    """Share of 100 evaluation episodes' steps answered at the exact nearest distance; steps."""
+    keys = policy.index_keys(0)
+    exact = faiss.IndexFlatL2(keys.shape[1])
+    exact.add(keys.astype(np.float32))
+    counts = [0, 0]
+
+    def check(queries: np.ndarray, answer: np.ndarray) -> None:
+        weighted = policy.weighted(queries)
+        # the exact nearest: faiss's ten nearest in float32, then the best of them in float64
+        _, near = exact.search(weighted.astype(np.float32), 10)
+        best = ((keys[near] - weighted[:, None, :]) ** 2).sum(axis=2).min(axis=1)
+        found = ((keys[answer] - weighted) ** 2).sum(axis=1)
+        counts[0] += len(queries)
+        counts[1] += int((found <= best * (1 + 1e-6)).sum())
+
+    if guidance:
+        original: Callable[..., np.ndarray] = guided_search.nearest
+
+        def nearest(policy_: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
+            answer = original(policy_, queries, guide)
+            check(queries, answer)
+            return answer
+
+        guided_search.nearest = nearest  # type: ignore[assignment]
+        try:
+            policy.run_episodes(100, EVALUATE, 0, explore=False)
+        finally:
+            guided_search.nearest = original  # type: ignore[assignment]
+    else:
+        search = policy.search
+
+        def searched(queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            squared, answer = search(queries)
+            check(queries, answer)
+            return squared, answer
+
+        policy.search = searched  # type: ignore[method-assign]
+        try:
+            policy.run_episodes(100, EVALUATE, 0, explore=False)
+        finally:
+            del policy.search
+    return counts[1] / counts[0], counts[0]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument("--sizes", default="100000,1000000", help="buffer sizes, in tuples")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+    try:
+        sizes = sorted(int(size) for size in args.sizes.split(","))
+    except ValueError:
+        parser.error(f"--sizes takes whole numbers separated by commas, got {args.sizes!r}")
+    if sizes[0] < 1_000:
+        parser.error("--sizes: each size at least 1000 tuples")
+    policy = cheetah_nn2("hnsw")
+    rows: list[dict[str, Any]] = []
+    iteration = 100
+    for size in sizes:
+        iteration = fill(policy, size, iteration)
+        gym_rate = gym_step_rate(20_000)
+        for name, guidance, tolerance, ef in SETTINGS:
+            with guided(policy, guidance, tolerance, ef) as searched:
+                rate = collection_rate(policy)
+                searched[0] = 0
+                found, steps = recall(policy, guidance)
+                share = searched[0] / steps if guidance else 1.0
+            row = {
+                "tuples": policy.buffer.steps,
+                "setting": name,
+                "guidance": guidance,
+                "guide_tolerance": tolerance,
+                "guide_ef": ef,
+                "collect_steps_s": rate,
+                "gym_step_rate_steps_s": gym_rate,
+                "over_gym_step_rate": rate / gym_rate,
+                "recall": found,
+                "searched_share": share,
+            }
+            rows.append(row)
+            print(json.dumps(row), file=sys.stderr if args.json else sys.stdout, flush=True)
+    if args.json:
+        print(json.dumps({"rows": rows}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

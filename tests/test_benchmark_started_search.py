@@ -1,0 +1,18 @@
+"""``benchmarks/started_search.py``: its recall check finds the misses it is there to count."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "benchmarks"))
+import started_search  # noqa: E402
+from buffers import cheetah_nn2, fill, guided  # noqa: E402
+
+
+def test_exact_search_is_all_hits_and_loose_successors_are_not():
+    policy = cheetah_nn2("exact")
+    fill(policy, 2_000)
+    found, steps = started_search.recall(policy, guidance=0)
+    assert found == 1.0 and steps == 100 * 200
+    with guided(policy, 8, 100.0) as searched:  # successors taken almost whatever their distance
+        loose, steps = started_search.recall(policy, guidance=8)
+    assert loose < 1.0 and searched[0] < steps  # some steps skipped the index, some missed
