@@ -23,7 +23,6 @@ again resumes. --json prints one JSON object.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import fnmatch
 import json
@@ -31,6 +30,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from buffers import rerun_parser
 from nnpolicy.analysis.stats import final_value, mean_ci
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import backends
@@ -128,15 +128,8 @@ def summarise(requests: list[RunRequest], sweep: Path, out: Path) -> dict[str, A
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.RawTextHelpFormatter
-    )
-    parser.add_argument("--out", type=Path, required=True, help="folder for the runs")
-    parser.add_argument("--sweep", type=Path, default=Path("docs/results/paper"))
-    parser.add_argument("--runs", default="fig2/*", help="shell patterns over run names")
+    parser = rerun_parser(__doc__, "fig2/*")
     parser.add_argument("--index", default="auto-ivf", choices=("auto-ivf", "auto"))
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     try:
         requests = nn2_requests(args.sweep, args.runs.split(","), args.index)

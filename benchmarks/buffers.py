@@ -1,4 +1,5 @@
-"""What the benchmark scripts share: NN-2 buffers of real Half-Cheetah histories, and memory.
+"""What the benchmark scripts share: NN-2 buffers of real Half-Cheetah histories, memory, and
+the options of the scripts that retrain a committed sweep's runs.
 
 Imported by the scripts beside it (``python benchmarks/<script>.py`` puts this folder on the
 path); not part of the library.
@@ -6,12 +7,14 @@ path); not part of the library.
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import ctypes
 import gc
 import os
 from collections.abc import Iterator
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -104,3 +107,18 @@ def acting_histories(policy: NN2, episodes: int = 5) -> np.ndarray:
     acting = policy.run_episodes(episodes, EVALUATE, 998, explore=False)
     histories = [state_histories(e.observations, policy.config.history) for e in acting]
     return np.concatenate(histories).astype(np.float32)
+
+
+def rerun_parser(doc: str, runs: str) -> argparse.ArgumentParser:
+    """The options of a script that retrains runs of a committed sweep (``--runs`` default
+    ``runs``) into a folder of its own, on a local pool.
+    """
+    parser = argparse.ArgumentParser(
+        description=doc.splitlines()[0], formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument("--out", type=Path, required=True, help="folder for the runs")
+    parser.add_argument("--sweep", type=Path, default=Path("docs/results/paper"))
+    parser.add_argument("--runs", default=runs, help="shell patterns over run names")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    return parser

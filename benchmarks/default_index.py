@@ -24,7 +24,6 @@ again resumes. --json prints one JSON object.
 
 from __future__ import annotations
 
-import argparse
 import fnmatch
 import json
 import sys
@@ -33,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from buffers import rerun_parser
 from nnpolicy.analysis.stats import RATE, final_value, mean_ci
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import backends
@@ -138,14 +138,7 @@ def sticky_success(folder: Path) -> dict[float, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.RawTextHelpFormatter
-    )
-    parser.add_argument("--out", type=Path, required=True, help="folder for the runs")
-    parser.add_argument("--sweep", type=Path, default=Path("docs/results/paper"))
-    parser.add_argument("--runs", default="*", help="shell patterns over run names")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser = rerun_parser(__doc__, "*")
     args = parser.parse_args()
     try:
         requests = auto_requests(args.sweep, args.runs.split(","))
