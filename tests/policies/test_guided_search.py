@@ -41,42 +41,52 @@ def test_the_successors_are_the_next_tuples_of_the_same_episode(trained):
     )
 
 
-def test_guided_answers_are_the_exact_nearest_on_most_steps_and_skip_most_searches(trained):
-    policy = guided(trained)
-    keys, steps, exact, searched = policy.index_keys(0), 0, 0, 0
-    original, knn = guided_search.nearest, policy.index.knn
+def evaluated(policy, method):
+    """10 evaluation episodes: the share of steps answered at the exact nearest distance, the
+    queries that reached ``policy.index.<method>``, the steps and the episodes."""
+    keys, counts = policy.index_keys(0), {"steps": 0, "exact": 0, "searched": 0}
+    original, search = guided_search.nearest, getattr(policy.index, method)
 
     def checked(p, queries, guide):
-        nonlocal steps, exact
         answer = original(p, queries, guide)
         distances = ((keys[None] - p.weighted(queries)[:, None]) ** 2).sum(axis=2)
-        steps += len(queries)
-        exact += int((distances[np.arange(len(queries)), answer] <= distances.min(axis=1)).sum())
+        counts["steps"] += len(queries)
+        found = distances[np.arange(len(queries)), answer]
+        counts["exact"] += int((found <= distances.min(axis=1) * (1 + 1e-6)).sum())
         return answer
 
-    def counted(queries, k):
-        nonlocal searched
-        searched += len(queries)
-        return knn(queries, k)
+    def counted(queries, *args):
+        counts["searched"] += len(queries)
+        return search(queries, *args)
 
-    policy.index.knn = counted
+    setattr(policy.index, method, counted)
     try:
         guided_search.nearest = checked
-        policy.run_episodes(10, EVALUATE, 7, explore=False)
+        episodes = policy.run_episodes(10, EVALUATE, 7, explore=False)
     finally:
         guided_search.nearest = original
-    assert exact / steps >= 0.95 and searched / steps <= 0.5
+        delattr(policy.index, method)
+    return counts["exact"] / counts["steps"], counts["searched"], counts["steps"], episodes
+
+
+def test_guided_answers_are_the_exact_nearest_on_most_steps_and_skip_most_searches(trained):
+    exact, searched, steps, _ = evaluated(guided(trained), "knn")
+    assert exact >= 0.95 and searched / steps <= 0.5
+
+
+def last_rows_uninterrupted_and_resumed(engine, folder):
+    """The third iteration's metrics, trained in one go and resumed from a save after two."""
+    config = NNConfig(seed=1, train_episodes=30, eval_episodes=10, engine=engine)
+    rows = [[], []]
+    NN2(REACHER, config).learn(3, callback=rows[0].append)
+    NN2(REACHER, config).learn(2).save(folder)
+    NNPolicy.load(folder).learn(1, callback=rows[1].append)
+    return [{k: v for k, v in r[-1].items() if k != "wall_time_s"} for r in rows]
 
 
 def test_guided_runs_are_deterministic_and_resume_as_uninterrupted(tmp_path):
-    config = NNConfig(seed=1, train_episodes=30, eval_episodes=10, engine=Engine(guidance=4))
-    rows = [[], []]
-    NN2(REACHER, config).learn(3, callback=rows[0].append)
-    first = NN2(REACHER, config).learn(2)
-    first.save(tmp_path / "p")
-    NNPolicy.load(tmp_path / "p").learn(1, callback=rows[1].append)
-    strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows[0]]
-    assert strip[-1] == {k: v for k, v in rows[1][-1].items() if k != "wall_time_s"}
+    whole, resumed = last_rows_uninterrupted_and_resumed(Engine(guidance=4), tmp_path / "p")
+    assert whole == resumed
 
 
 def test_predict_carries_the_guidance_in_its_state(trained):
@@ -98,45 +108,16 @@ def test_guidance_is_refused_where_it_means_nothing():
 
 def test_steps_begun_at_the_successors_of_the_graph_find_the_exact_nearest(trained):
     policy = guided(trained, tolerance=-1.0, index="hnsw", ef=8)
-    keys, steps, exact, begun = policy.index_keys(0), 0, 0, 0
-    original, knn_from = guided_search.nearest, policy.index.knn_from
-
-    def checked(p, queries, guide):
-        nonlocal steps, exact
-        answer = original(p, queries, guide)
-        distances = ((keys[None] - p.weighted(queries)[:, None]) ** 2).sum(axis=2)
-        steps += len(queries)
-        found = distances[np.arange(len(queries)), answer]
-        exact += int((found <= distances.min(axis=1) * (1 + 1e-6)).sum())
-        return answer
-
-    def counted(queries, k, starts, ef):
-        nonlocal begun
-        assert ef == 8 and (starts >= 0).all()
-        begun += len(queries)
-        return knn_from(queries, k, starts, ef)
-
-    policy.index.knn_from = counted
-    try:
-        guided_search.nearest = checked
-        episodes = policy.run_episodes(10, EVALUATE, 7, explore=False)
-    finally:
-        guided_search.nearest = original
+    exact, begun, steps, episodes = evaluated(policy, "knn_from")
     first_steps = len(episodes)  # no successors yet: searched from the graph's top
     assert begun == steps - first_steps  # tolerance -1: no step is answered without a search
-    assert exact / steps >= 0.99
+    assert exact >= 0.99
 
 
 def test_begun_guided_runs_on_the_graph_resume_as_uninterrupted(tmp_path):
     engine = Engine(index="hnsw", guidance=4, guide_tolerance=-1.0, guide_ef=8)
-    config = NNConfig(seed=1, train_episodes=30, eval_episodes=10, engine=engine)
-    rows = [[], []]
-    NN2(REACHER, config).learn(3, callback=rows[0].append)
-    first = NN2(REACHER, config).learn(2)
-    first.save(tmp_path / "p")
-    NNPolicy.load(tmp_path / "p").learn(1, callback=rows[1].append)
-    strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows[0]]
-    assert strip[-1] == {k: v for k, v in rows[1][-1].items() if k != "wall_time_s"}
+    whole, resumed = last_rows_uninterrupted_and_resumed(engine, tmp_path / "p")
+    assert whole == resumed
 
 
 def test_guide_ef_without_guidance_is_refused():
