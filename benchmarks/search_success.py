@@ -3,7 +3,7 @@ evaluation episodes, searched with their own index, with each other backend over
 and exactly.
 
 Usage: python benchmarks/search_success.py RUN [RUN ...] [--kinds hnsw,ivf,exact]
-       [--guidance K [--guide-tolerance T]] [--json] [--save FILE]
+       [--guidance K [--guide-tolerance T] [--guide-ef E]] [--json] [--save FILE]
 
 Each RUN is a run folder (``nnpolicy train`` or ``nnpolicy reproduce``'s) whose checkpoint holds
 a trained policy, one per seed, for example the full reproduction's Half-Cheetah NN-2 runs:
@@ -13,8 +13,9 @@ evaluates (``policy.evaluate``, the same starts whatever the backend). Prints, p
 success of each run, their mean with a 95% t-interval over runs, the difference from
 exact search paired by run, with its interval, and the seconds spent (building and
 evaluating). ``--guidance K`` adds one more way, ``guided``: the policy's own index under
-successor-guided search (``--guidance K --guide-tolerance T`` of ``nnpolicy train``), on the same
-episodes. ``--save FILE`` writes each run's numbers there as soon as they are measured.
+successor-guided search (``--guidance K --guide-tolerance T --guide-ef E`` of ``nnpolicy
+train``), on the same episodes. ``--save FILE`` writes each run's numbers there as soon as
+they are measured.
 """
 
 from __future__ import annotations
@@ -51,9 +52,11 @@ def evaluate_with(policy: NNPolicy, kind: str | None) -> dict[str, Any]:
     }
 
 
-def evaluate_guided(policy: NNPolicy, guidance: int, tolerance: float) -> dict[str, Any]:
+def evaluate_guided(
+    policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0
+) -> dict[str, Any]:
     """Evaluate ``policy`` with its own index under successor-guided search, then restore it."""
-    with guided(policy, guidance, tolerance):
+    with guided(policy, guidance, tolerance, ef):
         return evaluate_with(policy, None)
 
 
@@ -83,6 +86,7 @@ def main() -> None:
     parser.add_argument("--kinds", default="hnsw,ivf,exact", help="backends beside the own one")
     parser.add_argument("--guidance", type=int, default=0, help="K: also evaluate guided")
     parser.add_argument("--guide-tolerance", type=float, default=0.1, help="T (default 0.1)")
+    parser.add_argument("--guide-ef", type=int, default=0, help="E (default 0: from the top)")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--save", type=Path, help="write each run's numbers here as it ends")
     args = parser.parse_args()
@@ -90,15 +94,17 @@ def main() -> None:
     unknown = [kind for kind in kinds if kind not in INDEX_KINDS]
     if unknown or "exact" not in kinds:
         parser.error(f"--kinds takes {', '.join(INDEX_KINDS)} and must include exact")
-    if args.guidance < 0 or args.guide_tolerance < 0:
-        parser.error("--guidance and --guide-tolerance take numbers of at least 0")
+    if args.guidance < 0 or args.guide_ef < 0 or args.guide_tolerance < -1:
+        parser.error("--guidance and --guide-ef take numbers of at least 0, --guide-tolerance -1")
     with threads.running():
         per_run: list[dict[str, Any]] = []
         for run in args.runs:
             policy = NNPolicy.load(run / CHECKPOINT)
             row = {"run": str(run), "keys": len(policy.index), "own": evaluate_with(policy, None)}
             if args.guidance:
-                row["guided"] = evaluate_guided(policy, args.guidance, args.guide_tolerance)
+                row["guided"] = evaluate_guided(
+                    policy, args.guidance, args.guide_tolerance, args.guide_ef
+                )
             for kind in kinds:
                 row[kind] = evaluate_with(policy, kind)
             per_run.append(row)
@@ -108,6 +114,8 @@ def main() -> None:
     out = {"runs": per_run, "summary": summary}
     if args.guidance:
         out["guidance"] = {"k": args.guidance, "tolerance": args.guide_tolerance}
+        if args.guide_ef:
+            out["guidance"]["ef"] = args.guide_ef
     if args.json:
         print(json.dumps(out))
         return
