@@ -12,10 +12,11 @@ import contextlib
 import ctypes
 import gc
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 from pathlib import Path
 
+import faiss
 import numpy as np
 
 import nnpolicy  # noqa: F401  registers the tasks
@@ -107,6 +108,25 @@ def acting_histories(policy: NN2, episodes: int = 5) -> np.ndarray:
     acting = policy.run_episodes(episodes, EVALUATE, 998, explore=False)
     histories = [state_histories(e.observations, policy.config.history) for e in acting]
     return np.concatenate(histories).astype(np.float32)
+
+
+def exact_answers(policy: NNPolicy, tolerance: float) -> Callable[[np.ndarray, np.ndarray], int]:
+    """A check of NN-2's answers: how many of ``answer`` (stored rows) are at the exact nearest
+    distance of their ``queries`` (unweighted histories), within a relative ``tolerance``.
+    """
+    keys = policy.index_keys(0)
+    exact = faiss.IndexFlatL2(keys.shape[1])
+    exact.add(keys.astype(np.float32))
+
+    def count(queries: np.ndarray, answer: np.ndarray) -> int:
+        weighted = policy.weighted(queries)
+        # the exact nearest: faiss's ten nearest in float32, then the best of them in float64
+        _, near = exact.search(weighted.astype(np.float32), 10)
+        best = ((keys[near] - weighted[:, None, :]) ** 2).sum(axis=2).min(axis=1)
+        found = ((keys[answer] - weighted) ** 2).sum(axis=1)
+        return int((found <= best * (1 + tolerance)).sum())
+
+    return count
 
 
 def rerun_parser(doc: str, runs: str) -> argparse.ArgumentParser:

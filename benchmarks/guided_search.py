@@ -16,10 +16,9 @@ import json
 import time
 from typing import Any
 
-import faiss
 import numpy as np
 
-from buffers import guided
+from buffers import exact_answers, guided
 from nnpolicy.policies import NN2, NNConfig, guided_search
 from nnpolicy.policies.options import Engine
 from nnpolicy.rollout.episodes import EVALUATE
@@ -29,21 +28,14 @@ SETTINGS = ((0, 0.0), (1, 0.0), (8, 0.0), (8, 0.1), (8, 0.25))
 
 def measure(policy: NN2, guidance: int, tolerance: float, episodes: int) -> dict[str, Any]:
     """Steps searched, recall against exact search, success and seconds per step, of a setting."""
-    keys = policy.index_keys(0)
-    exact = faiss.IndexFlatL2(keys.shape[1])
-    exact.add(keys.astype(np.float32))
+    at_exact = exact_answers(policy, 1e-12)
     counts = {"steps": 0, "exact": 0}
     original = guided_search.nearest
 
     def counted(policy_: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
         answer = original(policy_, queries, guide)
-        weighted = policy_.weighted(queries)
-        # the exact nearest: faiss's ten nearest in float32, then the best of them in float64
-        _, near = exact.search(weighted.astype(np.float32), 10)
-        best = ((keys[near] - weighted[:, None, :]) ** 2).sum(axis=2).min(axis=1)
-        found = ((keys[answer] - weighted) ** 2).sum(axis=1)
         counts["steps"] += len(queries)
-        counts["exact"] += int((found <= best * (1 + 1e-12)).sum())
+        counts["exact"] += at_exact(queries, answer)
         return answer
 
     with guided(policy, guidance, tolerance) as searched:

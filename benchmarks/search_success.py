@@ -95,7 +95,9 @@ def main() -> None:
     if unknown or "exact" not in kinds:
         parser.error(f"--kinds takes {', '.join(INDEX_KINDS)} and must include exact")
     if args.guidance < 0 or args.guide_ef < 0 or args.guide_tolerance < -1:
-        parser.error("--guidance and --guide-ef take numbers of at least 0, --guide-tolerance -1")
+        parser.error(
+            "--guidance and --guide-ef take numbers of at least 0, --guide-tolerance of at least -1"
+        )
     with threads.running():
         per_run: list[dict[str, Any]] = []
         for run in args.runs:
@@ -113,9 +115,10 @@ def main() -> None:
     summary = summarise(per_run, kinds + (["guided"] if args.guidance else []))
     out = {"runs": per_run, "summary": summary}
     if args.guidance:
-        out["guidance"] = {"k": args.guidance, "tolerance": args.guide_tolerance}
+        guidance: dict[str, float] = {"k": args.guidance, "tolerance": args.guide_tolerance}
         if args.guide_ef:
-            out["guidance"]["ef"] = args.guide_ef
+            guidance["ef"] = args.guide_ef
+        out["guidance"] = guidance
     if args.json:
         print(json.dumps(out))
         return

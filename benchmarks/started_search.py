@@ -9,11 +9,11 @@ for its rate, and then each setting of SETTINGS is measured on the same buffer a
   collect_steps_s   NN-2 training collection (100 exploring episodes, one batched query a step,
                     the median of 3 collections of the same episodes)
   over_gym_step_rate   collect_steps_s over that size's gym_step_rate_steps_s
-  searched_share    the share of those evaluation steps whose query reached the index (1
-                    without guidance)
   recall            the share of the steps of 100 evaluation episodes (noise off) whose answer
                     is at the exact nearest distance, each checked against exact search of the
                     same history
+  searched_share    the share of those evaluation steps whose query reached the index (1
+                    without guidance)
 The settings: the graph searched from its top every step (the policy's own search, 32
 candidates); every step begun at the successors of the previous step's 8 nearest (tolerance
 -1: no step is answered by the successors alone) keeping 16 or 24 candidates; and successors
@@ -30,10 +30,9 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-import faiss
 import numpy as np
 
-from buffers import cheetah_nn2, fill, guided
+from buffers import cheetah_nn2, exact_answers, fill, guided
 from nnpolicy.policies import NN2, guided_search
 from nnpolicy.rollout.episodes import EVALUATE, TRAIN
 from throughput import gym_step_rate
@@ -61,19 +60,12 @@ def collection_rate(policy: NN2) -> float:
 
 def recall(policy: NN2, guidance: int) -> tuple[float, int]:
     """Share of 100 evaluation episodes' steps answered at the exact nearest distance; steps."""
-    keys = policy.index_keys(0)
-    exact = faiss.IndexFlatL2(keys.shape[1])
-    exact.add(keys.astype(np.float32))
+    at_exact = exact_answers(policy, 1e-6)
     counts = [0, 0]
 
     def check(queries: np.ndarray, answer: np.ndarray) -> None:
-        weighted = policy.weighted(queries)
-        # the exact nearest: faiss's ten nearest in float32, then the best of them in float64
-        _, near = exact.search(weighted.astype(np.float32), 10)
-        best = ((keys[near] - weighted[:, None, :]) ** 2).sum(axis=2).min(axis=1)
-        found = ((keys[answer] - weighted) ** 2).sum(axis=1)
         counts[0] += len(queries)
-        counts[1] += int((found <= best * (1 + 1e-6)).sum())
+        counts[1] += at_exact(queries, answer)
 
     if guidance:
         original: Callable[..., np.ndarray] = guided_search.nearest

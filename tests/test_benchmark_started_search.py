@@ -1,7 +1,10 @@
 """``benchmarks/started_search.py``: its recall check finds the misses it is there to count."""
 
+import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "benchmarks"))
 import started_search  # noqa: E402
@@ -16,3 +19,13 @@ def test_exact_search_is_all_hits_and_loose_successors_are_not():
     with guided(policy, 8, 100.0) as searched:  # successors taken almost whatever their distance
         loose, steps = started_search.recall(policy, guidance=8)
     assert loose < 1.0 and searched[0] < steps  # some steps skipped the index, some missed
+
+
+@pytest.mark.parametrize("sizes", ["abc", "", "100,x", "10"])
+def test_bad_sizes_are_refused_in_one_line(sizes):
+    script = Path(__file__).parents[1] / "benchmarks" / "started_search.py"
+    ran = subprocess.run(
+        [sys.executable, str(script), "--sizes", sizes], capture_output=True, text=True
+    )
+    assert ran.returncode == 2 and "--sizes" in ran.stderr.splitlines()[-1]
+    assert "Traceback" not in ran.stderr

@@ -93,17 +93,31 @@ class HNSWIndex(FaissIndex):
         keys = as_keys(queries, self.dim)
         self.use_threads_for(len(keys))
         if self._removed:
-            # the selector must outlive the call: the parameters only point to it
-            live = faiss.IDSelectorRange(self._removed, int(self._index.ntotal))
-            params = faiss.SearchParametersHNSW(sel=live, efSearch=self.ef_search)  # type: ignore[call-arg]
+            params, live = self._live_only(self.ef_search)  # live: the selector params points to
             distances, ids = self._index.search(keys, k, params=params)
         else:
             distances, ids = self._index.search(keys, k)
+        self._answer_missing_exactly(keys, distances, ids)
+        return distances, ids.astype(np.int64) - self._removed
+
+    def _live_only(self, ef: int) -> tuple[Any, Any]:
+        """Search parameters that keep ``ef`` candidates and skip the dead keys, and their
+        selector, which the caller must hold until the search returns (faiss only points to it).
+        """
+        live = faiss.IDSelectorRange(self._removed, int(self._index.ntotal))
+        params = faiss.SearchParametersHNSW(efSearch=ef)  # type: ignore[call-arg]
+        if self._removed:
+            params.sel = live
+        return params, live
+
+    def _answer_missing_exactly(
+        self, keys: np.ndarray, distances: np.ndarray, ids: np.ndarray
+    ) -> None:
+        """Rows where the graph found fewer than k live keys: exact search over the live keys."""
         missing = np.flatnonzero((ids < 0).any(axis=1))
         if len(missing):
-            distances[missing], rows = faiss.knn(keys[missing], self.all_keys(), k)
+            distances[missing], rows = faiss.knn(keys[missing], self.all_keys(), ids.shape[1])
             ids[missing] = rows + self._removed
-        return distances, ids.astype(np.int64) - self._removed
 
     def knn_from(
         self, queries: np.ndarray, k: int, starts: np.ndarray, ef: int
@@ -134,10 +148,7 @@ class HNSWIndex(FaissIndex):
             distances[begun], ids[begun] = self._walk_from(
                 keys[begun], starts[begun], valid[begun], ef, k
             )
-        missing = np.flatnonzero((ids < 0).any(axis=1))
-        if len(missing):
-            distances[missing], rows = faiss.knn(keys[missing], self.all_keys(), k)
-            ids[missing] = rows + self._removed
+        self._answer_missing_exactly(keys, distances, ids)
         return distances, ids - self._removed
 
     def _walk_from(
@@ -153,11 +164,7 @@ class HNSWIndex(FaissIndex):
         order = np.argsort(near, axis=1, kind="stable")
         entry = np.ascontiguousarray(np.take_along_axis(entry, order, axis=1), dtype=np.int32)
         near = np.ascontiguousarray(np.take_along_axis(near, order, axis=1), dtype=np.float32)
-        params = faiss.SearchParametersHNSW(efSearch=max(int(ef), k))  # type: ignore[call-arg]
-        if self._removed:
-            # the selector must outlive the call: the parameters only point to it
-            live = faiss.IDSelectorRange(self._removed, int(self._index.ntotal))
-            params.sel = live
+        params, live = self._live_only(max(int(ef), k))  # live: the selector params points to
         found_d = np.empty((len(keys), k), dtype=np.float32)
         found = np.empty((len(keys), k), dtype=np.int64)
         self.use_threads_for(len(keys))
