@@ -1,7 +1,7 @@
 """How NN-2's cost grows with its buffer: 1e3 to 1e7 stored tuples, measured in one run.
 
 Usage: python benchmarks/scaling.py [--json] [--max-tuples N] [--plot PNG] [--index KIND]
-                                    [--guidance K --guide-tolerance T]
+                                    [--guidance K --guide-tolerance T [--guide-ef E]]
 
 One NN-2 buffer on Sparse Half-Cheetah (state histories of 4 observations, 68 numbers) is filled
 with real random-action episodes of 200 steps, and at each size (1e3, 1e4, ... up to
@@ -16,7 +16,8 @@ with real random-action episodes of 200 steps, and at each size (1e3, 1e4, ... u
                      the inverted file above, retrained as the buffer grows, the graph once
                      a build's recall is below 0.99; auto-ivf: never the graph)
 With --guidance K, each size also measures the same collection under successor-guided search
-(``--guidance K --guide-tolerance T``, on the same buffer and index):
+(``--guidance K --guide-tolerance T --guide-ef E`` of ``nnpolicy train``, on the same buffer
+and index; E, on the graph, begins the search of a step that searches at the successors):
   guided_collect_steps_s   its collection rate
   guided_searched_share    the share of its steps that searched the index
 The top level's step_time_ratio (and guided_step_time_ratio) is NN-2's time a collection step
@@ -55,9 +56,14 @@ def main() -> None:
     parser.add_argument("--index", default="auto", choices=INDEX_KINDS)
     parser.add_argument("--guidance", type=int, default=0, help="also measure guided collection")
     parser.add_argument("--guide-tolerance", type=float, default=0.1)
+    parser.add_argument("--guide-ef", type=int, default=0, help="E (default 0: from the top)")
     args = parser.parse_args()
-    if args.guidance < 0 or args.guide_tolerance < 0:
-        parser.error("--guidance and --guide-tolerance take values of 0 or more")
+    if args.guidance < 0 or args.guide_ef < 0 or args.guide_tolerance < -1:
+        parser.error(
+            "--guidance and --guide-ef take numbers of at least 0, --guide-tolerance of at least -1"
+        )
+    if args.guide_ef and not args.guidance:
+        parser.error("--guide-ef begins the search at the successors: give --guidance K too")
     if args.max_tuples < 1_000:
         parser.error("--max-tuples must be at least 1000, the first size measured")
     policy = cheetah_nn2(args.index)
@@ -69,7 +75,7 @@ def main() -> None:
         iteration = fill(policy, size, iteration)
         fill_s = time.perf_counter() - started
         memory = resident_bytes() - baseline
-        collect, _ = collection_rate(policy, 0, 0.0)
+        collect, _ = collection_rate(policy, 0, 0.0, 0)
         queries = acting_histories(policy, episodes=1)[:100]
         policy.search(queries)  # warm up
         started = time.perf_counter()
@@ -87,7 +93,9 @@ def main() -> None:
             }
         )
         if args.guidance:
-            rate, share = collection_rate(policy, args.guidance, args.guide_tolerance)
+            rate, share = collection_rate(
+                policy, args.guidance, args.guide_tolerance, args.guide_ef
+            )
             rows[-1].update(guided_collect_steps_s=rate, guided_searched_share=share)
         print(json.dumps(rows[-1]), file=sys.stderr, flush=True)  # a long run's partial result
         size *= 10
@@ -95,6 +103,8 @@ def main() -> None:
     result["step_time_ratio"] = step_time_ratio(rows, "collect_steps_s")
     if args.guidance:
         result.update(guidance=args.guidance, guide_tolerance=args.guide_tolerance)
+        if args.guide_ef:
+            result["guide_ef"] = args.guide_ef
         result["guided_step_time_ratio"] = step_time_ratio(rows, "guided_collect_steps_s")
     if args.plot:
         plot(rows, args.plot)
@@ -118,14 +128,14 @@ def main() -> None:
             print(f"{key}: {result[key]}")
 
 
-def collection_rate(policy: NN2, guidance: int, tolerance: float) -> tuple[float, float]:
+def collection_rate(policy: NN2, guidance: int, tolerance: float, ef: int) -> tuple[float, float]:
     """NN-2's training collection, steps/s, under a guidance setting; and its searched share.
 
     The same 100 exploring episodes whatever the setting, collected ``REPEATS`` times (the
     median rate: one collection at a small buffer lasts about a second, within the machine's
     noise); the share is the steps whose query reached the index (1 without guidance).
     """
-    with guided(policy, guidance, tolerance) as searched:
+    with guided(policy, guidance, tolerance, ef) as searched:
         rates = []
         for _ in range(REPEATS):
             searched[0] = 0

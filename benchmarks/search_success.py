@@ -3,13 +3,15 @@ evaluation episodes, searched with their own index, with each other backend over
 and exactly.
 
 Usage: python benchmarks/search_success.py RUN [RUN ...] [--kinds hnsw,ivf,exact]
-       [--guidance K [--guide-tolerance T] [--guide-ef E]] [--json] [--save FILE]
+       [--guidance K [--guide-tolerance T] [--guide-ef E]] [--episodes N] [--json]
+       [--save FILE]
 
 Each RUN is a run folder (``nnpolicy train`` or ``nnpolicy reproduce``'s) whose checkpoint holds
 a trained policy, one per seed, for example the full reproduction's Half-Cheetah NN-2 runs:
 ``OUT/runs/fig2/SparseHalfCheetah/nn2/seed*``. For each run and each backend it rebuilds the
 index over the buffer's keys, times that, and evaluates the policy on the episodes its config
-evaluates (``policy.evaluate``, the same starts whatever the backend). Prints, per backend, the
+evaluates (``policy.evaluate``, the same starts whatever the backend; ``--episodes N`` evaluates
+N instead, for a tighter paired difference). Prints, per backend, the
 success of each run, their mean with a 95% t-interval over runs, the difference from
 exact search paired by run, with its interval, and the seconds spent (building and
 evaluating). ``--guidance K`` adds one more way, ``guided``: the policy's own index under
@@ -35,29 +37,32 @@ from nnpolicy.index import INDEX_KINDS, make_index
 from nnpolicy.policies import NNPolicy
 
 
-def evaluate_with(policy: NNPolicy, kind: str | None) -> dict[str, Any]:
-    """Evaluate ``policy`` with a fresh ``kind`` index over its keys (None: the one it has)."""
+def evaluate_with(policy: NNPolicy, kind: str | None, episodes: int = 0) -> dict[str, Any]:
+    """Evaluate ``policy`` with a fresh ``kind`` index over its keys (None: the one it has), on
+    ``episodes`` episodes (0: as many as its config evaluates).
+    """
     started = time.perf_counter()
     if kind is not None:
         policy.index = make_index(kind, policy.key_size)
         policy.rebuild_index()
     built = time.perf_counter()
-    result = policy.evaluate(policy.config.eval_episodes)
+    result = policy.evaluate(episodes or policy.config.eval_episodes)
     return {
         "index": policy.index.describe(),
         "success_rate": result.success_rate,
         "return_mean": result.return_mean,
+        "episodes": result.episodes,
         "build_s": built - started,
         "evaluate_s": time.perf_counter() - built,
     }
 
 
 def evaluate_guided(
-    policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0
+    policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0, episodes: int = 0
 ) -> dict[str, Any]:
     """Evaluate ``policy`` with its own index under successor-guided search, then restore it."""
     with guided(policy, guidance, tolerance, ef):
-        return evaluate_with(policy, None)
+        return evaluate_with(policy, None, episodes)
 
 
 def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]:
@@ -87,6 +92,9 @@ def main() -> None:
     parser.add_argument("--guidance", type=int, default=0, help="K: also evaluate guided")
     parser.add_argument("--guide-tolerance", type=float, default=0.1, help="T (default 0.1)")
     parser.add_argument("--guide-ef", type=int, default=0, help="E (default 0: from the top)")
+    parser.add_argument(
+        "--episodes", type=int, default=None, help="N evaluation episodes (default: the config's)"
+    )
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--save", type=Path, help="write each run's numbers here as it ends")
     args = parser.parse_args()
@@ -98,22 +106,34 @@ def main() -> None:
         parser.error(
             "--guidance and --guide-ef take numbers of at least 0, --guide-tolerance of at least -1"
         )
+    if args.episodes is not None and args.episodes < 1:
+        parser.error("--episodes takes a number of at least 1 (or leave it out: the config's)")
+    missing = [str(run) for run in args.runs if not (run / CHECKPOINT).exists()]
+    if missing:
+        parser.error(f"no checkpoint ({CHECKPOINT}) in {', '.join(missing)}: give run folders")
     with threads.running():
         per_run: list[dict[str, Any]] = []
         for run in args.runs:
             policy = NNPolicy.load(run / CHECKPOINT)
-            row = {"run": str(run), "keys": len(policy.index), "own": evaluate_with(policy, None)}
+            episodes = args.episodes or 0
+            row = {
+                "run": str(run),
+                "keys": len(policy.index),
+                "own": evaluate_with(policy, None, episodes),
+            }
             if args.guidance:
                 row["guided"] = evaluate_guided(
-                    policy, args.guidance, args.guide_tolerance, args.guide_ef
+                    policy, args.guidance, args.guide_tolerance, args.guide_ef, episodes
                 )
             for kind in kinds:
-                row[kind] = evaluate_with(policy, kind)
+                row[kind] = evaluate_with(policy, kind, episodes)
             per_run.append(row)
             if args.save is not None:
                 args.save.write_text(json.dumps({"runs": per_run}) + "\n")
     summary = summarise(per_run, kinds + (["guided"] if args.guidance else []))
-    out = {"runs": per_run, "summary": summary}
+    out: dict[str, Any] = {"runs": per_run, "summary": summary}
+    if args.episodes:
+        out["episodes"] = args.episodes
     if args.guidance:
         guidance: dict[str, float] = {"k": args.guidance, "tolerance": args.guide_tolerance}
         if args.guide_ef:
