@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import Any
 
 import nnpolicy  # noqa: F401  registers the tasks
 from nnpolicy.analysis.stats import final_value, mean_ci
@@ -27,7 +28,7 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=30)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    out: dict[str, dict[str, object]] = {}
+    out: dict[str, dict[str, Any]] = {}
     for kind in ("exact", "ivf"):
         finals, described = [], {}
         for seed in range(args.seeds):
@@ -44,16 +45,16 @@ def main() -> None:
             "index": described,
             "tuples": policy.buffer.steps,
         }
-    out["difference"] = {"mean": out["ivf"]["mean"] - out["exact"]["mean"]}  # type: ignore[operator]
+    out["difference"] = {"mean": out["ivf"]["mean"] - out["exact"]["mean"]}
     if args.json:
         print(json.dumps(out))
         return
     for kind in ("exact", "ivf"):
         row = out[kind]
-        finals = ", ".join(f"{v:.2f}" for v in row["finals"])  # type: ignore[attr-defined]
+        per_seed = ", ".join(f"{v:.2f}" for v in row["finals"])
         print(
-            f"{kind:6s} final success {row['mean']:.3f} [{row['ci'][0]:.3f}, "  # type: ignore[index]
-            f"{row['ci'][1]:.3f}] per seed: {finals}; {row['tuples']} tuples; {row['index']}"
+            f"{kind:6s} final success {row['mean']:.3f} [{row['ci'][0]:.3f}, "
+            f"{row['ci'][1]:.3f}] per seed: {per_seed}; {row['tuples']} tuples; {row['index']}"
         )
     print(f"difference (ivf - exact): {out['difference']['mean']:+.3f}")
 

@@ -20,7 +20,7 @@ def steps_per_second(env_id: str, seconds: float) -> float:
     env = gym.make(env_id)
     rng = np.random.default_rng(0)
     env.reset(seed=0)
-    actions = rng.uniform(-1, 1, size=(4096, *env.action_space.shape))
+    actions = rng.uniform(-1, 1, size=(4096, *(env.action_space.shape or ())))
     steps, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
         _, _, terminated, truncated, _ = env.step(actions[steps % len(actions)])

@@ -19,14 +19,14 @@ from typing import Any
 import numpy as np
 
 from buffers import exact_answers, guided
-from nnpolicy.policies import NN2, NNConfig, guided_search
+from nnpolicy.policies import NN2, NNConfig, NNPolicy, guided_search
 from nnpolicy.policies.options import Engine
 from nnpolicy.rollout.episodes import EVALUATE
 
 SETTINGS = ((0, 0.0), (1, 0.0), (8, 0.0), (8, 0.1), (8, 0.25))
 
 
-def measure(policy: NN2, guidance: int, tolerance: float, episodes: int) -> dict[str, Any]:
+def measure(policy: NNPolicy, guidance: int, tolerance: float, episodes: int) -> dict[str, Any]:
     """Steps searched, recall against exact search, success and seconds per step, of a setting."""
     at_exact = exact_answers(policy, 1e-12)
     counts = {"steps": 0, "exact": 0}

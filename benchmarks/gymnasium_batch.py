@@ -52,7 +52,8 @@ def sync(env_id: str, actions: np.ndarray, seeds: list[int]) -> tuple[float, lis
         [lambda: make_env(env_id)] * WIDTH, autoreset_mode=AutoresetMode.SAME_STEP, copy=False
     )
     started = time.perf_counter()
-    first, _ = envs.reset(seed=seeds)
+    per_env: list[int | None] = list(seeds)  # the type Gymnasium's reset declares
+    first, _ = envs.reset(seed=per_env)
     observations = [[row.copy()] for row in first]
     alive = np.ones(WIDTH, dtype=bool)
     for step in range(len(actions)):
@@ -73,7 +74,9 @@ def main() -> None:
     args = parser.parse_args()
     results = {}
     for env_id in TASKS:
-        horizon = make_env(env_id).spec.max_episode_steps  # type: ignore[union-attr]
+        spec = make_env(env_id).spec
+        assert spec is not None and spec.max_episode_steps is not None  # registered with one
+        horizon = spec.max_episode_steps
         rng = np.random.default_rng(0)
         actions = rng.uniform(-1, 1, size=(horizon, WIDTH, 1 if "PointMass" not in env_id else 2))
         seeds = [int(s) for s in rng.integers(2**31 - 1, size=WIDTH)]

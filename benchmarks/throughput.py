@@ -36,6 +36,7 @@ import time
 import gymnasium as gym
 import mujoco
 import numpy as np
+from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 from mujoco import rollout
 
 from buffers import CHEETAH, cheetah_nn2, fill, random_episodes, resident_bytes
@@ -45,7 +46,7 @@ from nnpolicy.rollout.episodes import EVALUATE, TRAIN
 
 
 def rollout_limit(rollouts: int, steps: int) -> float:
-    env = gym.make("HalfCheetah-v5").unwrapped
+    env: MujocoEnv = gym.make("HalfCheetah-v5").unwrapped  # type: ignore[assignment]
     model, skip = env.model, env.frame_skip
     threads = os.cpu_count() or 1
     datas = [mujoco.MjData(model) for _ in range(threads)]

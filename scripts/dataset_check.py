@@ -45,6 +45,7 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=False)
     os.environ["MINARI_DATASETS_PATH"] = str((args.out / "minari").absolute())
     import minari
+    from gymnasium.spaces import Box
     from minari.data_collector import EpisodeBuffer
 
     from nnpolicy.policies import NN1, NN2, NNConfig
@@ -116,7 +117,9 @@ def main() -> None:
 
     started = time.perf_counter()
     rng = np.random.default_rng(0)
-    low, high = env.action_space.low, env.action_space.high
+    space = env.action_space
+    assert isinstance(space, Box)  # Sparse Reacher's torques
+    low, high = space.low, space.high
     returns = record(
         "random/reacher-uniform-v0",
         args.random_episodes,

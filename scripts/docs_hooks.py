@@ -34,7 +34,7 @@ def _help(command: str) -> str:
         parser = build_parser()
         if command:
             subparsers = parser._subparsers._group_actions[0].choices  # type: ignore[union-attr]
-            parser = subparsers[command]
+            parser = subparsers[command]  # type: ignore[index]
         return parser.format_help()
     finally:
         if previous is None:

@@ -125,7 +125,7 @@ def option_runs(names: list[str] | None = None) -> dict[str, list[dict[str, Any]
         env_id, kind, fields = OPTION_RUNS[name]
         config = NNConfig.from_dict({**BASE, **fields, "seed": 0})
         rows: list[dict[str, Any]] = []
-        classes[kind](env_id, config).learn(ITERATIONS, callback=lambda m, r=rows: r.append(m))
+        classes[kind](env_id, config).learn(ITERATIONS, callback=rows.append)
         found[name] = without_clocks(rows)
     return found
 

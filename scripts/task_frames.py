@@ -26,7 +26,7 @@ STEPS = 20
 def frame(env_id: str, size: int) -> np.ndarray:
     """The task ``env_id`` after ``STEPS`` seeded random steps, as an RGB array."""
     offscreen_gl("rgb_array")
-    kwargs = {"render_mode": "rgb_array"}
+    kwargs: dict[str, str | int] = {"render_mode": "rgb_array"}
     if "Reacher" in env_id or "HalfCheetah" in env_id:
         kwargs |= {"width": size, "height": size}
     env = make_env(env_id, kwargs)
