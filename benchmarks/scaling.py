@@ -107,7 +107,7 @@ def main() -> None:
             result["guide_ef"] = args.guide_ef
         result["guided_step_time_ratio"] = step_time_ratio(rows, "guided_collect_steps_s")
     if args.plot:
-        plot(rows, args.plot)
+        plot(rows, args.plot, guided_label(args.guidance, args.guide_tolerance, args.guide_ef))
     if args.json:
         print(json.dumps(result))
         return
@@ -154,8 +154,17 @@ def step_time_ratio(rows: list[dict[str, Any]], rate: str) -> float | None:
     return float(base[0][rate] / base[-1][rate])
 
 
-def plot(rows: list[dict[str, Any]], path: str) -> None:
-    """Collection rate, query time and memory against the buffer size, on log-log axes."""
+def guided_label(guidance: int, tolerance: float, ef: int) -> str:
+    """The plot's name for the guided curve: which of the two guided searches it measured."""
+    if ef and tolerance < 0:
+        return f"begun at the successors (K {guidance}, E {ef})"
+    return f"successor-guided (K {guidance}, T {tolerance:g}" + (f", E {ef})" if ef else ")")
+
+
+def plot(rows: list[dict[str, Any]], path: str, guided_name: str = "") -> None:
+    """Collection rate, query time and memory against the buffer size, on log-log axes;
+    the guided collection, where measured, drawn as ``guided_name``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -169,10 +178,10 @@ def plot(rows: list[dict[str, Any]], path: str) -> None:
         ("resident_mib", "resident MiB"),
     )
     for ax, (key, label) in zip(axes, panels, strict=True):
-        ax.loglog(sizes, [max(r[key], 1e-3) for r in rows], "o-", label="every step searches")
+        ax.loglog(sizes, [max(r[key], 1e-3) for r in rows], "o-", label="unguided")
         if key == "collect_steps_s" and "guided_collect_steps_s" in rows[0]:
             guided = [r["guided_collect_steps_s"] for r in rows]
-            ax.loglog(sizes, guided, "s--", label="successor-guided")
+            ax.loglog(sizes, guided, "s--", label=guided_name)
             ax.legend(fontsize=8)
         ax.set_xlabel("stored tuples")
         ax.set_title(label)
