@@ -142,3 +142,20 @@ def rerun_parser(doc: str, runs: str) -> argparse.ArgumentParser:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
+
+
+def add_guidance_options(parser: argparse.ArgumentParser, guidance_help: str) -> None:
+    """``--guidance K --guide-tolerance T --guide-ef E``, as ``nnpolicy train`` takes them."""
+    parser.add_argument("--guidance", type=int, default=0, help=guidance_help)
+    parser.add_argument("--guide-tolerance", type=float, default=0.1, help="T (default 0.1)")
+    parser.add_argument("--guide-ef", type=int, default=0, help="E (default 0: from the top)")
+
+
+def check_guidance(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse, in one line, a guidance setting that ``guided`` cannot apply."""
+    if args.guidance < 0 or args.guide_ef < 0 or args.guide_tolerance < -1:
+        parser.error(
+            "--guidance and --guide-ef take numbers of at least 0, --guide-tolerance of at least -1"
+        )
+    if args.guide_ef and not args.guidance:
+        parser.error("--guide-ef begins the search at the successors: give --guidance K too")

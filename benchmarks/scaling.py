@@ -36,7 +36,15 @@ from typing import Any
 
 import numpy as np
 
-from buffers import acting_histories, cheetah_nn2, fill, guided, resident_bytes
+from buffers import (
+    acting_histories,
+    add_guidance_options,
+    check_guidance,
+    cheetah_nn2,
+    fill,
+    guided,
+    resident_bytes,
+)
 from nnpolicy.index import INDEX_KINDS
 from nnpolicy.policies import NN2
 from nnpolicy.rollout.episodes import TRAIN
@@ -54,16 +62,9 @@ def main() -> None:
     parser.add_argument("--max-tuples", type=int, default=10_000_000)
     parser.add_argument("--plot", default=None, help="write the plot to this PNG")
     parser.add_argument("--index", default="auto", choices=INDEX_KINDS)
-    parser.add_argument("--guidance", type=int, default=0, help="also measure guided collection")
-    parser.add_argument("--guide-tolerance", type=float, default=0.1)
-    parser.add_argument("--guide-ef", type=int, default=0, help="E (default 0: from the top)")
+    add_guidance_options(parser, "K: also measure guided collection")
     args = parser.parse_args()
-    if args.guidance < 0 or args.guide_ef < 0 or args.guide_tolerance < -1:
-        parser.error(
-            "--guidance and --guide-ef take numbers of at least 0, --guide-tolerance of at least -1"
-        )
-    if args.guide_ef and not args.guidance:
-        parser.error("--guide-ef begins the search at the successors: give --guidance K too")
+    check_guidance(parser, args)
     if args.max_tuples < 1_000:
         parser.error("--max-tuples must be at least 1000, the first size measured")
     policy = cheetah_nn2(args.index)

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import nnpolicy  # noqa: F401  registers the tasks
-from buffers import guided
+from buffers import add_guidance_options, check_guidance, guided
 from nnpolicy import threads
 from nnpolicy.analysis.stats import RATE, mean_ci
 from nnpolicy.experiments.run_folder import CHECKPOINT
@@ -37,9 +37,11 @@ from nnpolicy.index import INDEX_KINDS, make_index
 from nnpolicy.policies import NNPolicy
 
 
-def evaluate_with(policy: NNPolicy, kind: str | None, episodes: int = 0) -> dict[str, Any]:
+def evaluate_with(
+    policy: NNPolicy, kind: str | None, episodes: int | None = None
+) -> dict[str, Any]:
     """Evaluate ``policy`` with a fresh ``kind`` index over its keys (None: the one it has), on
-    ``episodes`` episodes (0: as many as its config evaluates).
+    ``episodes`` episodes (None: as many as its config evaluates).
     """
     started = time.perf_counter()
     if kind is not None:
@@ -58,7 +60,7 @@ def evaluate_with(policy: NNPolicy, kind: str | None, episodes: int = 0) -> dict
 
 
 def evaluate_guided(
-    policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0, episodes: int = 0
+    policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0, episodes: int | None = None
 ) -> dict[str, Any]:
     """Evaluate ``policy`` with its own index under successor-guided search, then restore it."""
     with guided(policy, guidance, tolerance, ef):
@@ -89,9 +91,7 @@ def main() -> None:
     )
     parser.add_argument("runs", nargs="+", type=Path, help="run folders holding a checkpoint")
     parser.add_argument("--kinds", default="hnsw,ivf,exact", help="backends beside the own one")
-    parser.add_argument("--guidance", type=int, default=0, help="K: also evaluate guided")
-    parser.add_argument("--guide-tolerance", type=float, default=0.1, help="T (default 0.1)")
-    parser.add_argument("--guide-ef", type=int, default=0, help="E (default 0: from the top)")
+    add_guidance_options(parser, "K: also evaluate guided")
     parser.add_argument(
         "--episodes", type=int, default=None, help="N evaluation episodes (default: the config's)"
     )
@@ -102,10 +102,7 @@ def main() -> None:
     unknown = [kind for kind in kinds if kind not in INDEX_KINDS]
     if unknown or "exact" not in kinds:
         parser.error(f"--kinds takes {', '.join(INDEX_KINDS)} and must include exact")
-    if args.guidance < 0 or args.guide_ef < 0 or args.guide_tolerance < -1:
-        parser.error(
-            "--guidance and --guide-ef take numbers of at least 0, --guide-tolerance of at least -1"
-        )
+    check_guidance(parser, args)
     if args.episodes is not None and args.episodes < 1:
         parser.error("--episodes takes a number of at least 1 (or leave it out: the config's)")
     missing = [str(run) for run in args.runs if not (run / CHECKPOINT).exists()]
@@ -115,18 +112,17 @@ def main() -> None:
         per_run: list[dict[str, Any]] = []
         for run in args.runs:
             policy = NNPolicy.load(run / CHECKPOINT)
-            episodes = args.episodes or 0
             row = {
                 "run": str(run),
                 "keys": len(policy.index),
-                "own": evaluate_with(policy, None, episodes),
+                "own": evaluate_with(policy, None, args.episodes),
             }
             if args.guidance:
                 row["guided"] = evaluate_guided(
-                    policy, args.guidance, args.guide_tolerance, args.guide_ef, episodes
+                    policy, args.guidance, args.guide_tolerance, args.guide_ef, args.episodes
                 )
             for kind in kinds:
-                row[kind] = evaluate_with(policy, kind, episodes)
+                row[kind] = evaluate_with(policy, kind, args.episodes)
             per_run.append(row)
             if args.save is not None:
                 args.save.write_text(json.dumps({"runs": per_run}) + "\n")

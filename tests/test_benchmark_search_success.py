@@ -56,6 +56,7 @@ def test_each_search_is_evaluated_on_the_episodes_asked_for(tmp_path):
     [
         (["--episodes", "0"], "--episodes"),
         (["--guide-ef", "-1"], "--guide-ef"),
+        (["--guide-ef", "16"], "--guidance"),
         (["--kinds", "hnsw"], "--kinds"),
     ],
 )
