@@ -3,8 +3,8 @@ evaluation episodes, searched with their own index, with each other backend over
 and exactly.
 
 Usage: python benchmarks/search_success.py RUN [RUN ...] [--kinds hnsw,ivf,exact]
-       [--guidance K [--guide-tolerance T] [--guide-ef E]] [--episodes N] [--json]
-       [--save FILE]
+       [--guidance K [--guide-tolerance T] [--guide-ef E]] [--episodes N] [--without-own]
+       [--json] [--save FILE]
 
 Each RUN is a run folder (``nnpolicy train`` or ``nnpolicy reproduce``'s) whose checkpoint holds
 a trained policy, one per seed, for example the full reproduction's Half-Cheetah NN-2 runs:
@@ -16,8 +16,10 @@ success of each run, their mean with a 95% t-interval over runs, the difference 
 exact search paired by run, with its interval, and the seconds spent (building and
 evaluating). ``--guidance K`` adds one more way, ``guided``: the policy's own index under
 successor-guided search (``--guidance K --guide-tolerance T --guide-ef E`` of ``nnpolicy
-train``), on the same episodes. ``--save FILE`` writes each run's numbers there as soon as
-they are measured.
+train``), on the same episodes. ``--without-own`` leaves the policy's own index out (one
+evaluation fewer a run, where only the others are compared). ``--save FILE`` writes each run's
+numbers there as soon as they are measured (to a temporary file first, renamed over FILE, so
+that a run cut off mid-write leaves the previous numbers whole).
 """
 
 from __future__ import annotations
@@ -67,21 +69,31 @@ def evaluate_guided(
         return evaluate_with(policy, None, episodes)
 
 
+def save_atomically(path: Path, data: dict[str, Any]) -> None:
+    """Write ``data`` as JSON to ``path`` through a temporary file beside it."""
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(json.dumps(data) + "\n")
+    partial.replace(path)
+
+
 def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]:
     """Per backend: mean success over runs, its differences from exact and from the run's own
-    index, paired by run (each with a 95% t-interval over runs), and the seconds spent.
+    index (where measured), paired by run (each with a 95% t-interval over runs), and the
+    seconds spent.
     """
+    own = "own" in per_run[0]
     summary: dict[str, Any] = {}
-    for kind in ["own", *kinds]:
+    for kind in ["own", *kinds] if own else kinds:
         values = [row[kind]["success_rate"] for row in per_run]
         differences = [row[kind]["success_rate"] - row["exact"]["success_rate"] for row in per_run]
-        from_own = [row[kind]["success_rate"] - row["own"]["success_rate"] for row in per_run]
         summary[kind] = {
             "success_rate": mean_ci(values, bounds=RATE),
             "minus_exact": mean_ci(differences),
-            "minus_own": mean_ci(from_own),
             "seconds": sum(row[kind]["build_s"] + row[kind]["evaluate_s"] for row in per_run),
         }
+        if own:
+            from_own = [row[kind]["success_rate"] - row["own"]["success_rate"] for row in per_run]
+            summary[kind]["minus_own"] = mean_ci(from_own)
     return summary
 
 
@@ -94,6 +106,9 @@ def main() -> None:
     add_guidance_options(parser, "K: also evaluate guided")
     parser.add_argument(
         "--episodes", type=int, default=None, help="N evaluation episodes (default: the config's)"
+    )
+    parser.add_argument(
+        "--without-own", action="store_true", help="leave out the policy's own index"
     )
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--save", type=Path, help="write each run's numbers here as it ends")
@@ -112,11 +127,9 @@ def main() -> None:
         per_run: list[dict[str, Any]] = []
         for run in args.runs:
             policy = NNPolicy.load(run / CHECKPOINT)
-            row = {
-                "run": str(run),
-                "keys": len(policy.index),
-                "own": evaluate_with(policy, None, args.episodes),
-            }
+            row: dict[str, Any] = {"run": str(run), "keys": len(policy.index)}
+            if not args.without_own:
+                row["own"] = evaluate_with(policy, None, args.episodes)
             if args.guidance:
                 row["guided"] = evaluate_guided(
                     policy, args.guidance, args.guide_tolerance, args.guide_ef, args.episodes
@@ -125,7 +138,7 @@ def main() -> None:
                 row[kind] = evaluate_with(policy, kind, args.episodes)
             per_run.append(row)
             if args.save is not None:
-                args.save.write_text(json.dumps({"runs": per_run}) + "\n")
+                save_atomically(args.save, {"runs": per_run})
     summary = summarise(per_run, kinds + (["guided"] if args.guidance else []))
     out: dict[str, Any] = {"runs": per_run, "summary": summary}
     if args.episodes:
@@ -141,11 +154,13 @@ def main() -> None:
     for kind, numbers in summary.items():
         mean, low, high = numbers["success_rate"]
         diff, dlow, dhigh = numbers["minus_exact"]
-        own, olow, ohigh = numbers["minus_own"]
+        own = ""
+        if "minus_own" in numbers:
+            own_mean, olow, ohigh = numbers["minus_own"]
+            own = f"  minus own {own_mean:+.3f} [{olow:+.3f}, {ohigh:+.3f}]"
         print(
             f"{kind:6s} success {mean:.3f} [{low:.3f}, {high:.3f}]  minus exact {diff:+.3f} "
-            f"[{dlow:+.3f}, {dhigh:+.3f}]  minus own {own:+.3f} [{olow:+.3f}, {ohigh:+.3f}]  "
-            f"{numbers['seconds']:.0f} s"
+            f"[{dlow:+.3f}, {dhigh:+.3f}]{own}  {numbers['seconds']:.0f} s"
         )
 
 

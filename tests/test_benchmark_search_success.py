@@ -51,6 +51,19 @@ def test_each_search_is_evaluated_on_the_episodes_asked_for(tmp_path):
     assert out["summary"]["exact"]["minus_exact"][0] == 0.0
 
 
+def test_without_own_only_the_others_are_evaluated_and_each_run_is_saved(tmp_path):
+    config = NNConfig(seed=1, train_episodes=30, eval_episodes=3, engine=Engine(index="hnsw"))
+    NN2("nnpolicy/SparseReacher-v0", config).learn(1).save(tmp_path / CHECKPOINT)
+    saved = tmp_path / "saved.json"
+    saved.write_text("older numbers")
+    ran = run(tmp_path, "--kinds", "exact", "--guidance", "4", "--without-own", "--save", saved)
+    assert ran.returncode == 0, ran.stderr
+    assert "own" not in ran.stdout and "guided" in ran.stdout
+    row = json.loads(saved.read_text())["runs"][0]
+    assert set(row) == {"run", "keys", "guided", "exact"}
+    assert [path.name for path in tmp_path.iterdir() if path.suffix == ".partial"] == []
+
+
 @pytest.mark.parametrize(
     ("args", "named"),
     [
