@@ -20,6 +20,9 @@ step (a batch of 100 a step), are the workload every design answers:
   ours-hnsw-guided     the graph under successor-guided search (``--guidance 8
                        --guide-tolerance 0.1``), the steps answered in order so that each
                        step's candidates are the previous step's successors
+  ours-hnsw-begun      the graph's search begun at the successors at every step (``--guidance
+                       8 --guide-tolerance -1 --guide-ef 16``: no step is left to the
+                       successors alone; an episode's first step searches from the top)
 
 For each: microseconds of search per step (a batch's time over its 100 queries, over as many
 steps as fit in --seconds, at least 2), microseconds of insertion per stored tuple (adding
@@ -55,8 +58,9 @@ EPISODE_STEPS = 1000
 INSERTED = 1000
 """Keys whose insertion is timed (the last ones of the buffer)."""
 GUIDANCE, TOLERANCE = 8, 0.1
+BEGUN_TOLERANCE, BEGUN_EF = -1.0, 16
 RELATIVES = ("kd-tree-per-episode", "brute-force")
-OURS = ("ours-default", "ours-hnsw", "ours-hnsw-guided")
+OURS = ("ours-default", "ours-hnsw", "ours-hnsw-guided", "ours-hnsw-begun")
 
 Answer = Callable[[np.ndarray], np.ndarray]
 
@@ -167,17 +171,16 @@ def measure(policy: NN2, seconds: float) -> dict[str, Any]:
     )
     saved_index, policy.index = policy.index, graph
     try:
-        with guided(policy, GUIDANCE, TOLERANCE) as searched:
-            guide = guided_search.fresh_state(SIDE_BY_SIDE, GUIDANCE)
-            record(
-                "ours-hnsw-guided",
-                lambda q: guided_search.nearest(policy, q, guide),
-                designs["ours-hnsw"]["insert_us_per_tuple"],
-            )
+        for name, tolerance, ef in (
+            ("ours-hnsw-guided", TOLERANCE, 0),
+            ("ours-hnsw-begun", BEGUN_TOLERANCE, BEGUN_EF),
+        ):
+            with guided(policy, GUIDANCE, tolerance, ef) as searched:
+                record(name, _stepping(policy), designs["ours-hnsw"]["insert_us_per_tuple"])
+            row = designs[name]
+            row["searched_share"] = searched[0] / ((row["steps_timed"] + 1) * SIDE_BY_SIDE)
     finally:
         policy.index = saved_index
-    guided_row = designs["ours-hnsw-guided"]
-    guided_row["searched_share"] = searched[0] / ((guided_row["steps_timed"] + 1) * SIDE_BY_SIDE)
     designs["ours-default"]["insert_us_per_tuple"] = _default_insertion(policy)
     designs["ours-default"]["us_per_step"] += designs["ours-default"]["insert_us_per_tuple"]
     cheapest = min(designs[name]["us_per_step"] for name in RELATIVES)
@@ -188,6 +191,14 @@ def measure(policy: NN2, seconds: float) -> dict[str, Any]:
             fastest / designs[name]["search_us_per_step"]
         )
     return {"tuples": int(len(keys)), "steps": int(queries.shape[0]), "designs": designs}
+
+
+def _stepping(policy: NN2) -> Answer:
+    """Guided search answering the workload's steps in order, from one guidance state, so that
+    each step's candidates are the previous step's successors.
+    """
+    guide = guided_search.fresh_state(SIDE_BY_SIDE, policy.config.engine.guidance)
+    return lambda queries: guided_search.nearest(policy, queries, guide)
 
 
 def _flat(keys: np.ndarray) -> Any:
@@ -215,9 +226,17 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=5.0, help="search time per design")
     parser.add_argument("--index", default="auto", choices=INDEX_KINDS, help="ours-default's")
     args = parser.parse_args()
+    try:
+        sizes = sorted(int(size) for size in args.sizes.split(","))
+    except ValueError:
+        parser.error(f"--sizes takes whole numbers separated by commas, got {args.sizes!r}")
+    if sizes[0] < 2 * INSERTED:
+        parser.error(f"--sizes: each size at least {2 * INSERTED} tuples")
+    if args.seconds <= 0:
+        parser.error("--seconds takes a positive number")
     policy = cheetah_nn2(args.index)
     rows, iteration = [], 100
-    for size in (int(s) for s in args.sizes.split(",")):
+    for size in sizes:
         iteration = fill(policy, size, iteration)
         rows.append(measure(policy, args.seconds))
     if args.json:

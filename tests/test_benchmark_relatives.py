@@ -1,0 +1,48 @@
+"""``benchmarks/relatives.py``: every design answers the same workload, ours are set against the
+cheaper relative, and bad input is refused in one line."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).parents[1] / "benchmarks" / "relatives.py"
+
+
+def run(*args):
+    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+
+
+def test_each_design_is_measured_on_a_small_buffer():
+    ran = run("--sizes", "2000", "--seconds", "0.05", "--json")
+    assert ran.returncode == 0, ran.stderr
+    (row,) = json.loads(ran.stdout)["rows"]
+    designs = row["designs"]
+    assert set(designs) == {
+        "kd-tree-per-episode",
+        "brute-force",
+        "ours-default",
+        "ours-hnsw",
+        "ours-hnsw-guided",
+        "ours-hnsw-begun",
+    }
+    assert designs["brute-force"]["recall"] == 1.0
+    begun = designs["ours-hnsw-begun"]
+    assert begun["searched_share"] == pytest.approx(1.0, abs=0.02)  # tolerance -1: all search
+    assert begun["recall"] >= 0.95 and begun["ratio_over_best_relative"] > 0
+
+
+@pytest.mark.parametrize(
+    ("args", "named"),
+    [
+        (["--sizes", "ten"], "--sizes"),
+        (["--sizes", "500"], "--sizes"),
+        (["--seconds", "0"], "--seconds"),
+    ],
+)
+def test_bad_arguments_are_refused_in_one_line(args, named):
+    ran = run(*args)
+    assert ran.returncode == 2 and named in ran.stderr.splitlines()[-1]
+    assert "Traceback" not in ran.stderr
