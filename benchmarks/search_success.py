@@ -32,7 +32,7 @@ from typing import Any
 
 import nnpolicy  # noqa: F401  registers the tasks
 from buffers import add_guidance_options, check_guidance, guided
-from nnpolicy import threads
+from nnpolicy import files, threads
 from nnpolicy.analysis.stats import RATE, mean_ci
 from nnpolicy.experiments.run_folder import CHECKPOINT
 from nnpolicy.index import INDEX_KINDS, make_index
@@ -67,13 +67,6 @@ def evaluate_guided(
     """Evaluate ``policy`` with its own index under successor-guided search, then restore it."""
     with guided(policy, guidance, tolerance, ef):
         return evaluate_with(policy, None, episodes)
-
-
-def save_atomically(path: Path, data: dict[str, Any]) -> None:
-    """Write ``data`` as JSON to ``path`` through a temporary file beside it."""
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text(json.dumps(data) + "\n")
-    partial.replace(path)
 
 
 def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]:
@@ -138,7 +131,7 @@ def main() -> None:
                 row[kind] = evaluate_with(policy, kind, args.episodes)
             per_run.append(row)
             if args.save is not None:
-                save_atomically(args.save, {"runs": per_run})
+                files.write_text_atomic(args.save, json.dumps({"runs": per_run}) + "\n")
     summary = summarise(per_run, kinds + (["guided"] if args.guidance else []))
     out: dict[str, Any] = {"runs": per_run, "summary": summary}
     if args.episodes:

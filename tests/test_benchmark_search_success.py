@@ -61,7 +61,7 @@ def test_without_own_only_the_others_are_evaluated_and_each_run_is_saved(tmp_pat
     assert "own" not in ran.stdout and "guided" in ran.stdout
     row = json.loads(saved.read_text())["runs"][0]
     assert set(row) == {"run", "keys", "guided", "exact"}
-    assert [path.name for path in tmp_path.iterdir() if path.suffix == ".partial"] == []
+    assert [path.name for path in tmp_path.iterdir() if "partial" in path.name] == []
 
 
 @pytest.mark.parametrize(
