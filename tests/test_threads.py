@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -132,3 +133,30 @@ def test_counts_are_cached_briefly(own_registry: Path) -> None:
         finally:
             other.kill()
             other.wait()
+
+
+def test_a_pinned_thread_gets_its_count_and_leaves_the_others_theirs(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.delenv(threads.FIXED, raising=False)
+    monkeypatch.setattr(threads, "cores", lambda: 2)
+    monkeypatch.setattr(threads, "TEAM_WORK", 1_000.0)
+    index = FlatIndex(4)
+    index.add(np.random.default_rng(0).standard_normal((500, 4)))
+    index.search(np.zeros((50, 4)))
+    assert faiss.omp_get_max_threads() == 2
+    seen: list[int] = []
+
+    def pinned_search() -> None:
+        with threads.pinned(1):
+            seen.append(threads.share())
+            index.search(np.zeros((50, 4)))
+            seen.append(faiss.omp_get_max_threads())
+        seen.append(threads.share())
+
+    worker = threading.Thread(target=pinned_search)
+    worker.start()
+    worker.join()
+    assert seen == [1, 1, 2]
+    assert faiss.omp_get_max_threads() == 2  # OpenMP's count is the calling thread's own
+    threads.apply(1)

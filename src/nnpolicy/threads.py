@@ -8,7 +8,8 @@ machine now (and one thread when its work is too small to pay for waking a team)
 
 Each run announces itself with a file it holds locked in a folder of the temporary directory;
 a run that dies releases its lock, so a crashed run never counts. ``NNPOLICY_THREADS`` fixes the
-count for everything (the sweep backends set it to 1: their workers already fill the cores).
+count for everything (the sweep backends set it to 1: their workers already fill the cores);
+``pinned`` fixes it for the calls of one thread (the collection streams of ``rollout.streams``).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from __future__ import annotations
 import fcntl
 import os
 import tempfile
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -39,8 +41,11 @@ _registration: IO[str] | None = None
 _registered = Path()
 _depth = 0
 _counted: tuple[float, int] = (-RECOUNT_S, 1)
-_applied: int | None = None
+_blas_applied: int | None = None
 _controller: Any = None
+_this_thread = threading.local()
+"""Per thread: ``pinned``, the count ``pinned`` fixes; ``applied``, the count faiss's OpenMP
+last got from this thread (OpenMP keeps a count per calling thread)."""
 
 
 def cores() -> int:
@@ -52,7 +57,10 @@ def cores() -> int:
 
 
 def fixed() -> int | None:
-    """The count ``NNPOLICY_THREADS`` fixes, or None when it is unset."""
+    """The count ``pinned`` or else ``NNPOLICY_THREADS`` fixes, or None when neither does."""
+    pinned_count: int | None = getattr(_this_thread, "pinned", None)
+    if pinned_count is not None:
+        return pinned_count
     value = os.environ.get(FIXED, "").strip()
     if not value:
         return None
@@ -122,18 +130,39 @@ def search_threads(queries: int, stored: int, dim: int) -> int:
 
 
 def apply(count: int) -> None:
-    """Let faiss, its OpenMP and the BLAS libraries use ``count`` threads from now on."""
-    global _applied, _controller
-    if count == _applied:
+    """Let faiss, its OpenMP and the BLAS libraries use ``count`` threads from now on.
+
+    On a pinned thread only faiss's OpenMP, whose count is the calling thread's own: the BLAS
+    libraries' count is the whole process's, and stays the one the main thread chose.
+    """
+    global _blas_applied, _controller
+    if getattr(_this_thread, "pinned", None) is None and count != _blas_applied:
+        from threadpoolctl import ThreadpoolController
+
+        if _controller is None:
+            _controller = ThreadpoolController()
+        _controller.limit(limits=count)
+        _blas_applied = count
+    if count == getattr(_this_thread, "applied", None):
         return
     import faiss
-    from threadpoolctl import ThreadpoolController
 
-    if _controller is None:
-        _controller = ThreadpoolController()
-    _controller.limit(limits=count)
     faiss.omp_set_num_threads(count)
-    _applied = count
+    _this_thread.applied = count
+
+
+@contextmanager
+def pinned(count: int) -> Iterator[None]:
+    """Every call made on this thread while the block runs gets ``count`` threads.
+
+    For a thread that is one of several running side by side, each given its share of the cores.
+    """
+    previous = getattr(_this_thread, "pinned", None)
+    _this_thread.pinned = max(1, int(count))
+    try:
+        yield
+    finally:
+        _this_thread.pinned = previous
 
 
 @contextmanager

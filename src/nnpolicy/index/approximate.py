@@ -245,6 +245,11 @@ class AutoIndex:
     def __len__(self) -> int:
         return len(self._approx) if self._approx is not None else len(self._exact or [])
 
+    @property
+    def answers_alone(self) -> bool:
+        """True once the graph is active (see ``NeighbourIndex.answers_alone``)."""
+        return isinstance(self._approx, HNSWIndex)
+
     def add(self, keys: np.ndarray) -> None:
         """Append ``keys``, switching to (or retraining) the approximate index when due."""
         if self._approx is None:

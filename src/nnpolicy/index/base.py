@@ -13,6 +13,15 @@ class NeighbourIndex(Protocol):
 
     dim: int
 
+    @property
+    def answers_alone(self) -> bool:
+        """Whether a query's answer is the same whatever other queries share its batch.
+
+        True for the graph (each query walks it on its own); False for the indexes that compute
+        a large batch's distances in BLAS, whose rounding depends on the batch.
+        """
+        ...
+
     def __len__(self) -> int:
         """Number of stored keys."""
         ...

@@ -24,6 +24,11 @@ class FaissIndex:
         """Append ``keys``."""
         self._index.add(as_keys(keys, self.dim))
 
+    @property
+    def answers_alone(self) -> bool:
+        """False: faiss computes a batch's distances in BLAS above 20 queries."""
+        return False
+
     def scanned_fraction(self) -> float:
         """The share of the stored keys one query compares itself with."""
         return 1.0
@@ -81,6 +86,9 @@ class FlatIndex(FaissIndex):
 
 class BruteForceIndex:
     """Exact search in plain numpy, in float64: the reference the other backends are tested by."""
+
+    answers_alone = False
+    """A batch's distances come from one broadcast numpy expression."""
 
     def __init__(self, dim: int):
         self.dim = dim

@@ -62,6 +62,11 @@ class HNSWIndex(FaissIndex):
         return int(self._index.ntotal) - self._removed
 
     @property
+    def answers_alone(self) -> bool:
+        """True: each query walks the graph on its own."""
+        return True
+
+    @property
     def links(self) -> int:
         """Links a node has on the graph's base level (faiss's M)."""
         return int(self._index.hnsw.nb_neighbors(1))
@@ -114,6 +119,8 @@ class HNSWIndex(FaissIndex):
         self, keys: np.ndarray, distances: np.ndarray, ids: np.ndarray
     ) -> None:
         """Rows where the graph found fewer than k live keys: exact search over the live keys."""
+        if ids.size == 0 or ids.min() >= 0:
+            return  # the usual case, told at the cost of one pass
         missing = np.flatnonzero((ids < 0).any(axis=1))
         if len(missing):
             distances[missing], rows = faiss.knn(keys[missing], self.all_keys(), ids.shape[1])
@@ -137,10 +144,10 @@ class HNSWIndex(FaissIndex):
         starts = np.sort(np.where((starts >= 0) & (starts < len(self)), starts, -1), axis=1)
         valid = starts >= 0
         valid[:, 1:] &= starts[:, 1:] != starts[:, :-1]
-        begun = np.flatnonzero(valid.any(axis=1))
+        has_start = valid.any(axis=1)
+        begun, top = np.flatnonzero(has_start), np.flatnonzero(~has_start)
         distances = np.empty((len(keys), k), dtype=np.float32)
         ids = np.full((len(keys), k), -1, dtype=np.int64)
-        top = np.setdiff1d(np.arange(len(keys)), begun)
         if len(top):
             distances[top], rows = self.knn(keys[top], k)
             ids[top] = rows + self._removed

@@ -16,6 +16,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from nnpolicy import threads
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.index import NeighbourIndex, make_index
 from nnpolicy.policies import protocol
@@ -27,6 +28,7 @@ from nnpolicy.policies.instances import settings_from_instance
 from nnpolicy.policies.key_scale import key_weights
 from nnpolicy.policies.noise import STEPWISE_KINDS, episode_noise
 from nnpolicy.policies.protocol import METRIC_COLUMNS, EvaluationResult
+from nnpolicy.rollout import streams
 from nnpolicy.rollout.episodes import Episode
 from nnpolicy.rollout.make import check_success_info, horizon, make_env, make_simulator
 from nnpolicy.rollout.simulators import BatchSimulator
@@ -64,6 +66,9 @@ class NNPolicy(ABC):
     """Every policy class by its ``kind``, as each subclass registers itself (for ``load``)."""
     open_loop: bool = False
     """Whether a whole episode's actions are fixed at its start (NN-1)."""
+    batch_free: ClassVar[bool] = False
+    """Whether ``begin`` and ``act`` keep nothing on the policy itself, everything in the
+    state they are given, so that streams of one batch may run them side by side (NN-2)."""
 
     def __init__(
         self,
@@ -125,6 +130,7 @@ class NNPolicy(ABC):
         self.env_steps = 0  # environment steps of the training episodes so far
         self.eval_env_steps = 0  # and of the protocol's evaluation episodes
         self._simulators: dict[int, BatchSimulator] = {}
+        self._stream_simulators: dict[tuple[int, int], list[BatchSimulator]] = {}
         self._predict_rng = np.random.default_rng([self.config.seed, 3])
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
@@ -182,6 +188,24 @@ class NNPolicy(ABC):
         if width not in self._simulators:
             self._simulators[width] = self.simulator_of([self.make_env() for _ in range(width)])
         return self._simulators[width]
+
+    def streams_of(self, width: int) -> list[BatchSimulator]:
+        """A batch of ``width`` closed-loop episodes as streams (``rollout.streams``): one
+        simulator a stream, each stepping on one thread; a single one where streams do not
+        apply (a policy that keeps batch state, a search whose answers depend on their batch,
+        or too few episodes).
+        """
+        alone = self.batch_free and not self.open_loop and self.index.answers_alone
+        count = streams.stream_count(width) if alone else 1
+        if count == 1:
+            return [self._simulator(width)]
+        if (width, count) not in self._stream_simulators:
+            with threads.pinned(1):  # the MuJoCo batch takes the thread count it is made with
+                self._stream_simulators[width, count] = [
+                    self.simulator_of([self.make_env() for _ in range(part)])
+                    for part in streams.stream_widths(width, count)
+                ]
+        return self._stream_simulators[width, count]
 
     def simulator_of(self, envs: list[gym.Env[np.ndarray, np.ndarray]]) -> BatchSimulator:
         """A batch over ``envs``, stepped as the config's engine says."""

@@ -74,11 +74,12 @@ def nearest(policy: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
         order = np.argsort(distances, axis=1, kind="stable")
         best = np.take_along_axis(distances, order[:, :1], axis=1)[:, 0]
         ok = best <= (1.0 + policy.config.engine.guide_tolerance) * guide[have, k]
-        rows = have[ok]
-        answer[rows] = np.take_along_axis(candidates[ok], order[ok, :1], axis=1)[:, 0]
-        guide[rows, :k] = np.take_along_axis(candidates[ok], order[ok], axis=1)
-        guide[rows, k] = best[ok]
-        taken[rows] = True
+        if ok.any():
+            rows = have[ok]
+            answer[rows] = np.take_along_axis(candidates[ok], order[ok, :1], axis=1)[:, 0]
+            guide[rows, :k] = np.take_along_axis(candidates[ok], order[ok], axis=1)
+            guide[rows, k] = best[ok]
+            taken[rows] = True
     searched = np.flatnonzero(~taken)
     if len(searched):
         count = min(k, len(policy.index))
@@ -91,9 +92,9 @@ def nearest(policy: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
         else:
             squared, found = policy.index.knn(weighted[searched], count)
         answer[searched] = found[:, 0]
-        guide[searched, :k] = np.pad(found, ((0, 0), (0, k - count)), constant_values=-1)
-        guide[searched, k] = np.sqrt(np.maximum(squared[:, 0], 0.0))
+        guide[searched, :count] = found
         # fewer stored than k: the missing candidates repeat the nearest
         if count < k:
             guide[searched, count:k] = found[:, :1]
+        guide[searched, k] = np.sqrt(np.maximum(squared[:, 0], 0.0))
     return answer

@@ -38,6 +38,7 @@ class NN2(NNPolicy):
     """
 
     open_loop: bool = False
+    batch_free: ClassVar[bool] = True
     kind: ClassVar[str] = "nn2"
 
     def configure(self) -> None:

@@ -26,6 +26,7 @@ from nnpolicy.policies.admission import succeeded
 from nnpolicy.policies.exploring import paper_plans
 from nnpolicy.policies.hooks import Hooks
 from nnpolicy.rollout.episodes import EVALUATE, EVALUATE_SAVED, TRAIN, Episode, run_batch
+from nnpolicy.rollout.streams import run_streams
 from nnpolicy.validation import COUNT, POSITIVE, PROBABILITY, check_value
 
 if TYPE_CHECKING:
@@ -107,7 +108,12 @@ def run_episodes(
         batch = paper_plans(policy, range(first, first + size), phase, iteration, explore)
         for change in hooks.explore:  # how the batch explores
             batch = change(policy, batch, phase, iteration)
-        finished = run_batch(simulator, batch.plans, batch.runner, policy.action_space)
+        if envs is None and batch.runner is policy:
+            finished = run_streams(
+                policy.streams_of(width), batch.plans, policy, policy.action_space
+            )
+        else:
+            finished = run_batch(simulator, batch.plans, batch.runner, policy.action_space)
         steps = sum(len(e.actions) for e in finished) * policy.config.action_repeat
         if explore:
             policy.env_steps += steps

@@ -1,0 +1,68 @@
+"""One batch of closed-loop episodes run as several streams, each on its own thread and core.
+
+A batch asks one query a step, and then simulation and search take turns: each spreads over the
+cores for its own call, neither twice as fast on two cores as on one, and the Python between
+them runs on one core. Cut into streams of contiguous episodes, each with its own simulator and
+one thread, one stream's search runs while another's simulation (or its Python) does: faiss and
+MuJoCo release Python's lock while they work. ``benchmarks/started_search.py`` measures the
+gain (``docs/speed.md``).
+
+The episodes are the same as in one batch only where a query's answer does not depend on the
+queries beside it (``NeighbourIndex.answers_alone``: the graph), so the policies run in streams
+only then; and a stream is never narrower than ``MIN_WIDTH`` episodes, whose batched calls
+would then pay more in Python than they save.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+
+import gymnasium as gym
+import numpy as np
+
+from nnpolicy import threads
+from nnpolicy.rollout.episodes import Episode, EpisodePlan, Retriever, run_batch
+from nnpolicy.rollout.simulators import BatchSimulator
+
+MIN_WIDTH = 8
+"""The fewest episodes a stream runs."""
+
+
+def stream_count(width: int) -> int:
+    """How many streams a batch of ``width`` episodes runs in: this run's share of the cores,
+    no more than ``MIN_WIDTH``-episode streams allow, at least one.
+    """
+    return max(1, min(threads.share(), width // MIN_WIDTH))
+
+
+def stream_widths(width: int, streams: int) -> list[int]:
+    """The episodes each of ``streams`` streams runs of a batch of ``width``, oldest first."""
+    return [len(part) for part in np.array_split(np.arange(width), streams) if len(part)]
+
+
+def run_streams(
+    simulators: Sequence[BatchSimulator],
+    plans: Sequence[EpisodePlan],
+    retriever: Retriever,
+    action_space: gym.spaces.Box,
+) -> list[Episode]:
+    """``run_batch`` of ``plans``, cut into ``len(simulators)`` streams run side by side.
+
+    Stream i runs the i-th contiguous part of ``plans`` on ``simulators[i]`` (which must hold
+    at least as many episodes), with one thread for each of its calls; the episodes come back
+    in the order of ``plans``.
+    """
+    widths = stream_widths(len(plans), len(simulators))
+    if len(widths) <= 1:
+        return run_batch(simulators[0], plans, retriever, action_space)
+    starts = np.concatenate([[0], np.cumsum(widths)])
+
+    def run(stream: int) -> list[Episode]:
+        part = plans[starts[stream] : starts[stream + 1]]
+        with threads.pinned(1):
+            return run_batch(simulators[stream], part, retriever, action_space)
+
+    with ThreadPoolExecutor(len(widths), thread_name_prefix="nnpolicy-stream") as pool:
+        finished = list(pool.map(run, range(len(widths))))
+    return [episode for part in finished for episode in part]
