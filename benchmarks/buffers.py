@@ -22,6 +22,7 @@ import numpy as np
 import nnpolicy  # noqa: F401  registers the tasks
 from nnpolicy.index import FlatIndex
 from nnpolicy.policies import NN2, NNConfig, NNPolicy, state_histories
+from nnpolicy.rollout import streams
 from nnpolicy.rollout.episodes import EVALUATE, Episode
 
 CHEETAH = "nnpolicy/SparseHalfCheetah-v0"
@@ -80,6 +81,19 @@ def guided(policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0) -> It
     finally:
         del index.knn, index.knn_from  # the class's methods again
         policy.config = config
+
+
+@contextlib.contextmanager
+def one_stream() -> Iterator[None]:
+    """Collection in one stream whatever the search (``nnpolicy.rollout.streams``), as it ran
+    before streams: the reference the streams' gain is measured against.
+    """
+    count = streams.stream_count
+    streams.stream_count = lambda width: 1
+    try:
+        yield
+    finally:
+        streams.stream_count = count
 
 
 def cheetah_nn2(index: str = "auto") -> NN2:

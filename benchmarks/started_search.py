@@ -6,9 +6,14 @@ Usage: python benchmarks/started_search.py [--sizes 100000,1000000] [--json]
 One NN-2 buffer on Sparse Half-Cheetah (the graph index, ``--index hnsw``) is filled with real
 random-action episodes of 200 steps. At each size, one Gymnasium ``HalfCheetah-v5`` is stepped
 for its rate, and then each setting of SETTINGS is measured on the same buffer and graph:
-  collect_steps_s   NN-2 training collection (100 exploring episodes, one batched query a step,
-                    the median of 3 collections of the same episodes)
-  over_gym_step_rate   collect_steps_s over that size's gym_step_rate_steps_s
+  collect_steps_s   NN-2 training collection (100 exploring episodes, one batched query a
+                    stream a step, in the streams the policy runs on this machine's cores,
+                    nnpolicy.rollout.streams; the median of 3 collections of the same episodes)
+  collect_steps_s_one_stream   the same episodes in one stream, one batched query a step (the
+                    collection before streams), measured in turns with collect_steps_s
+  streams_over_one_stream   collect_steps_s over collect_steps_s_one_stream
+  over_gym_step_rate   collect_steps_s over that size's gym_step_rate_steps_s (and
+                    over_gym_step_rate_one_stream: the one stream's)
   recall            the share of the steps of 100 evaluation episodes (noise off) whose answer
                     is at the exact nearest distance, each checked against exact search of the
                     same history
@@ -24,6 +29,7 @@ stderr (to stdout without --json) as soon as it is measured.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
@@ -32,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from buffers import cheetah_nn2, exact_answers, fill, guided
+from buffers import cheetah_nn2, exact_answers, fill, guided, one_stream
 from nnpolicy.policies import NN2, guided_search
 from nnpolicy.rollout.episodes import EVALUATE, TRAIN
 from throughput import gym_step_rate
@@ -48,14 +54,25 @@ SETTINGS: tuple[tuple[str, int, float, int], ...] = (
 REPEATS = 3
 
 
-def collection_rate(policy: NN2) -> float:
-    """Median steps/s of ``REPEATS`` collections of the same 100 exploring episodes."""
-    rates = []
+def collection_rates(policy: NN2) -> tuple[float, float]:
+    """Median steps/s of ``REPEATS`` collections of the same 100 exploring episodes, in the
+    policy's streams and in one stream (``one_stream``), taken in turns.
+
+    Refuses episodes that differ between the two.
+    """
+    rates: tuple[list[float], list[float]] = ([], [])
     for _ in range(REPEATS):
-        started = time.perf_counter()
-        batch = policy.run_episodes(100, TRAIN, 2, explore=True)
-        rates.append(sum(len(e.actions) for e in batch) / (time.perf_counter() - started))
-    return float(np.median(rates))
+        batches = []
+        for way, collected in enumerate(rates):
+            with one_stream() if way else contextlib.nullcontext():
+                started = time.perf_counter()
+                batch = policy.run_episodes(100, TRAIN, 2, explore=True)
+                seconds = time.perf_counter() - started
+                collected.append(sum(len(e.actions) for e in batch) / seconds)
+            batches.append(batch)
+        if any(not np.array_equal(a.actions, b.actions) for a, b in zip(*batches, strict=True)):
+            raise RuntimeError("the streams ran other episodes than one stream")
+    return float(np.median(rates[0])), float(np.median(rates[1]))
 
 
 def recall(policy: NN2, guidance: int) -> tuple[float, int]:
@@ -117,7 +134,7 @@ def main() -> None:
         gym_rate = gym_step_rate(20_000)
         for name, guidance, tolerance, ef in SETTINGS:
             with guided(policy, guidance, tolerance, ef) as searched:
-                rate = collection_rate(policy)
+                rate, one = collection_rates(policy)
                 searched[0] = 0
                 found, steps = recall(policy, guidance)
                 share = searched[0] / steps if guidance else 1.0
@@ -128,8 +145,11 @@ def main() -> None:
                 "guide_tolerance": tolerance,
                 "guide_ef": ef,
                 "collect_steps_s": rate,
+                "collect_steps_s_one_stream": one,
+                "streams_over_one_stream": rate / one,
                 "gym_step_rate_steps_s": gym_rate,
                 "over_gym_step_rate": rate / gym_rate,
+                "over_gym_step_rate_one_stream": one / gym_rate,
                 "recall": found,
                 "searched_share": share,
             }

@@ -29,3 +29,12 @@ def test_bad_sizes_are_refused_in_one_line(sizes):
     )
     assert ran.returncode == 2 and "--sizes" in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr
+
+
+def test_the_streams_and_one_stream_are_timed_on_the_same_episodes(monkeypatch):
+    monkeypatch.setenv("NNPOLICY_THREADS", "2")  # streams whatever the machine's cores
+    policy = cheetah_nn2("hnsw")
+    fill(policy, 2_000)
+    assert len(policy.streams_of(100)) == 2
+    in_streams, in_one = started_search.collection_rates(policy)
+    assert in_streams > 0 and in_one > 0
