@@ -12,6 +12,7 @@ import contextlib
 import ctypes
 import gc
 import os
+import threading
 from collections.abc import Callable, Iterator
 from dataclasses import replace
 from pathlib import Path
@@ -63,15 +64,18 @@ def guided(policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0) -> It
     )
     searched = [0]
     knn, knn_from = index.knn, index.knn_from
+    counting = threading.Lock()  # the streams of a batch search side by side
 
     def counted(queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        searched[0] += len(queries)
+        with counting:
+            searched[0] += len(queries)
         return knn(queries, k)
 
     def counted_from(
         queries: np.ndarray, k: int, starts: np.ndarray, ef: int
     ) -> tuple[np.ndarray, np.ndarray]:
-        searched[0] += len(queries)
+        with counting:
+            searched[0] += len(queries)
         return knn_from(queries, k, starts, ef)
 
     index.knn = counted  # type: ignore[method-assign]
@@ -127,15 +131,20 @@ def acting_histories(policy: NN2, episodes: int = 5) -> np.ndarray:
 def exact_answers(policy: NNPolicy, tolerance: float) -> Callable[[np.ndarray, np.ndarray], int]:
     """A check of NN-2's answers: how many of ``answer`` (stored rows) are at the exact nearest
     distance of their ``queries`` (unweighted histories), within a relative ``tolerance``.
+
+    Safe to call from the streams of a batch: one call at a time searches (faiss's BLAS, an
+    OpenMP build of OpenBLAS, returns wrong neighbours when two threads call it at once).
     """
     keys = policy.index_keys(0)
     exact = faiss.IndexFlatL2(keys.shape[1])
     exact.add(keys.astype(np.float32))
+    one_at_a_time = threading.Lock()
 
     def count(queries: np.ndarray, answer: np.ndarray) -> int:
         weighted = policy.weighted(queries)
         # the exact nearest: faiss's ten nearest in float32, then the best of them in float64
-        _, near = exact.search(weighted.astype(np.float32), 10)
+        with one_at_a_time:
+            _, near = exact.search(weighted.astype(np.float32), 10)
         best = ((keys[near] - weighted[:, None, :]) ** 2).sum(axis=2).min(axis=1)
         found = ((keys[answer] - weighted) ** 2).sum(axis=1)
         return int((found <= best * (1 + tolerance)).sum())

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import threading
 import time
 from typing import Any
 
@@ -31,11 +32,14 @@ def measure(policy: NNPolicy, guidance: int, tolerance: float, episodes: int) ->
     at_exact = exact_answers(policy, 1e-12)
     counts = {"steps": 0, "exact": 0}
     original = guided_search.nearest
+    counting = threading.Lock()  # the streams of a batch check side by side
 
     def counted(policy_: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
         answer = original(policy_, queries, guide)
-        counts["steps"] += len(queries)
-        counts["exact"] += at_exact(queries, answer)
+        found = at_exact(queries, answer)
+        with counting:
+            counts["steps"] += len(queries)
+            counts["exact"] += found
         return answer
 
     with guided(policy, guidance, tolerance) as searched:

@@ -32,6 +32,7 @@ import argparse
 import contextlib
 import json
 import sys
+import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -79,10 +80,13 @@ def recall(policy: NN2, guidance: int) -> tuple[float, int]:
     """Share of 100 evaluation episodes' steps answered at the exact nearest distance; steps."""
     at_exact = exact_answers(policy, 1e-6)
     counts = [0, 0]
+    counting = threading.Lock()  # the streams of a batch check side by side
 
     def check(queries: np.ndarray, answer: np.ndarray) -> None:
-        counts[0] += len(queries)
-        counts[1] += at_exact(queries, answer)
+        found = at_exact(queries, answer)
+        with counting:
+            counts[0] += len(queries)
+            counts[1] += found
 
     if guidance:
         original: Callable[..., np.ndarray] = guided_search.nearest

@@ -17,6 +17,7 @@ batches, give the same graph, whether or not it was saved and loaded between two
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import faiss
@@ -30,6 +31,11 @@ LINKS = 32
 EF_SEARCH = 32
 EF_CONSTRUCTION = 40
 LEVEL_SEED = 12345  # faiss's own seed for a new graph
+_ONE_EXACT_SEARCH = threading.Lock()
+"""Held by the exact search of the rows a graph search left short. The streams of a batch
+(``rollout.streams``) search the graph side by side, and faiss's BLAS (an OpenMP build of
+OpenBLAS) returns wrong neighbours when two threads call it at once, as exact search of 20 or
+more queries does; the graph's own search calls no BLAS."""
 
 
 class HNSWIndex(FaissIndex):
@@ -123,7 +129,8 @@ class HNSWIndex(FaissIndex):
             return  # the usual case, told at the cost of one pass
         missing = np.flatnonzero((ids < 0).any(axis=1))
         if len(missing):
-            distances[missing], rows = faiss.knn(keys[missing], self.all_keys(), ids.shape[1])
+            with _ONE_EXACT_SEARCH:
+                distances[missing], rows = faiss.knn(keys[missing], self.all_keys(), ids.shape[1])
             ids[missing] = rows + self._removed
 
     def knn_from(
