@@ -8,7 +8,9 @@ Prints a table (or, with --json, one JSON object) with:
   nn1_collect_steps_s        NN-1 training collection on Sparse Half-Cheetah, non-empty buffer
   nn1_over_rollout_limit     the ratio of the two
   nn2_collect_steps_s_1e4 / _1e5 / _1e6   NN-2 training collection with that many stored tuples
-  nn2_1e6_over_gym_step_rate
+                             (in the streams NN-2 runs on the graph, nnpolicy.rollout.streams)
+  nn2_collect_steps_s_1e6_one_stream   the same episodes at 1e6 in one stream, just after
+  nn2_1e6_over_gym_step_rate (and _one_stream)
   query_ms_batch100_1e6      one batched query of 100 state histories against 1e6 tuples
   query_ms_batch100_1e6_exact   the same with exact faiss search, for reference
   ivf_recall_1e6_random_states / _acting   how often NN-2's index (the inverted file, or the
@@ -39,7 +41,7 @@ import numpy as np
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 from mujoco import rollout
 
-from buffers import CHEETAH, cheetah_nn2, fill, random_episodes, resident_bytes
+from buffers import CHEETAH, cheetah_nn2, fill, one_stream, random_episodes, resident_bytes
 from nnpolicy.index import INDEX_KINDS, FlatIndex, recall_against_exact
 from nnpolicy.policies import NN1, NNConfig, state_histories
 from nnpolicy.rollout.episodes import EVALUATE, TRAIN
@@ -105,11 +107,16 @@ def main() -> None:
         label = f"{size:.0e}".replace("+0", "")
         out[f"nn2_collect_steps_s_{label}"] = collect_rate(nn2, 100, 2)
     if not args.quick:
+        with one_stream():
+            out["nn2_collect_steps_s_1e6_one_stream"] = collect_rate(nn2, 100, 2)
         memory = resident_bytes() - before
         out["nn2_1e6_memory_mib"] = memory / 2**20
         out["bytes_per_tuple_1e6"] = memory / nn2.buffer.steps
         out["nn2_1e6_over_gym_step_rate"] = (
             out["nn2_collect_steps_s_1e6"] / out["gym_step_rate_steps_s"]
+        )
+        out["nn2_1e6_over_gym_step_rate_one_stream"] = (
+            out["nn2_collect_steps_s_1e6_one_stream"] / out["gym_step_rate_steps_s"]
         )
         fresh = random_episodes(nn2, 5, 999)
         queries = np.concatenate([state_histories(e.observations, 4) for e in fresh])

@@ -99,11 +99,18 @@ def test_the_variable_fixes_every_count(monkeypatch: pytest.MonkeyPatch) -> None
             threads.share()
 
 
-def test_a_search_sets_faiss_to_the_count_it_chose(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.fixture
+def two_core_index(monkeypatch: pytest.MonkeyPatch) -> FlatIndex:
+    """500 keys on a machine of 2 cores, where 50 queries pay for a team and 1 does not."""
     monkeypatch.setattr(threads, "cores", lambda: 2)
     monkeypatch.setattr(threads, "TEAM_WORK", 1_000.0)
     index = FlatIndex(4)
     index.add(np.random.default_rng(0).standard_normal((500, 4)))
+    return index
+
+
+def test_a_search_sets_faiss_to_the_count_it_chose(two_core_index: FlatIndex) -> None:
+    index = two_core_index
     index.search(np.zeros((1, 4)))
     assert faiss.omp_get_max_threads() == 1
     index.search(np.zeros((50, 4)))
@@ -136,13 +143,9 @@ def test_counts_are_cached_briefly(own_registry: Path) -> None:
 
 
 def test_a_pinned_thread_gets_its_count_and_leaves_the_others_theirs(
-    monkeypatch: pytest.MonkeyPatch,
+    two_core_index: FlatIndex,
 ) -> None:
-    monkeypatch.delenv(threads.FIXED, raising=False)
-    monkeypatch.setattr(threads, "cores", lambda: 2)
-    monkeypatch.setattr(threads, "TEAM_WORK", 1_000.0)
-    index = FlatIndex(4)
-    index.add(np.random.default_rng(0).standard_normal((500, 4)))
+    index = two_core_index
     index.search(np.zeros((50, 4)))
     assert faiss.omp_get_max_threads() == 2
     seen: list[int] = []

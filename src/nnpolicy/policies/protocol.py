@@ -94,7 +94,7 @@ def run_episodes(
     if width is None:
         width = policy.config.batch_episodes if explore else max(1, min(count, EVALUATION_WIDTH))
     width = width if envs is None else min(width, len(envs))
-    simulator = policy._simulator(width) if envs is None else policy.simulator_of(envs)
+    given = None if envs is None else policy.simulator_of(envs)
     longest = policy.horizon * policy.config.action_repeat  # environment steps of a full episode
     hooks = policy.hooks if explore else Hooks()
     episodes: list[Episode] = []
@@ -108,11 +108,12 @@ def run_episodes(
         batch = paper_plans(policy, range(first, first + size), phase, iteration, explore)
         for change in hooks.explore:  # how the batch explores
             batch = change(policy, batch, phase, iteration)
-        if envs is None and batch.runner is policy:
+        if given is None and batch.runner is policy:  # one stream or several
             finished = run_streams(
                 policy.streams_of(width), batch.plans, policy, policy.action_space
             )
         else:
+            simulator = policy._simulator(width) if given is None else given
             finished = run_batch(simulator, batch.plans, batch.runner, policy.action_space)
         steps = sum(len(e.actions) for e in finished) * policy.config.action_repeat
         if explore:
