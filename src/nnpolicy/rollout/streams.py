@@ -9,8 +9,7 @@ gain (``docs/speed.md``).
 
 The episodes are the same as in one batch only where a query's answer does not depend on the
 queries beside it (``NeighbourIndex.answers_alone``: the graph), so the policies run in streams
-only then; and a stream is never narrower than ``MIN_WIDTH`` episodes, whose batched calls
-would then pay more in Python than they save.
+only then; and a stream is never narrower than ``MIN_WIDTH`` episodes.
 """
 
 from __future__ import annotations
@@ -26,7 +25,9 @@ from nnpolicy.rollout.episodes import Episode, EpisodePlan, Retriever, run_batch
 from nnpolicy.rollout.simulators import BatchSimulator
 
 MIN_WIDTH = 8
-"""The fewest episodes a stream runs."""
+"""The fewest episodes a stream runs. The gain was measured on batches of 100 (two streams of
+50); a narrow stream pays the same Python a call for fewer episodes, so narrower ones are not
+made (a choice, not a measured optimum)."""
 
 
 def stream_count(width: int) -> int:
