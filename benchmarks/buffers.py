@@ -13,7 +13,7 @@ import ctypes
 import gc
 import os
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
@@ -128,28 +128,35 @@ def acting_histories(policy: NN2, episodes: int = 5) -> np.ndarray:
     return np.concatenate(histories).astype(np.float32)
 
 
-def exact_answers(policy: NNPolicy, tolerance: float) -> Callable[[np.ndarray, np.ndarray], int]:
-    """A check of NN-2's answers: how many of ``answer`` (stored rows) are at the exact nearest
-    distance of their ``queries`` (unweighted histories), within a relative ``tolerance``.
+class ExactTally:
+    """A check of NN-2's answers: how many of those ``add``-ed (stored rows) are at the exact
+    nearest distance of their queries (unweighted histories), within a relative ``tolerance``.
 
-    Safe to call from the streams of a batch: one call at a time searches (faiss's BLAS, an
-    OpenMP build of OpenBLAS, returns wrong neighbours when two threads call it at once).
+    Safe to call from the streams of a batch: one ``add`` at a time (faiss's BLAS, an OpenMP
+    build of OpenBLAS, returns wrong neighbours when two threads call it at once).
     """
-    keys = policy.index_keys(0)
-    exact = faiss.IndexFlatL2(keys.shape[1])
-    exact.add(keys.astype(np.float32))
-    one_at_a_time = threading.Lock()
 
-    def count(queries: np.ndarray, answer: np.ndarray) -> int:
-        weighted = policy.weighted(queries)
-        # the exact nearest: faiss's ten nearest in float32, then the best of them in float64
-        with one_at_a_time:
-            _, near = exact.search(weighted.astype(np.float32), 10)
-        best = ((keys[near] - weighted[:, None, :]) ** 2).sum(axis=2).min(axis=1)
-        found = ((keys[answer] - weighted) ** 2).sum(axis=1)
-        return int((found <= best * (1 + tolerance)).sum())
+    def __init__(self, policy: NNPolicy, tolerance: float):
+        self.policy, self.tolerance = policy, tolerance
+        self.keys = policy.index_keys(0)
+        self.exact = faiss.IndexFlatL2(self.keys.shape[1])
+        self.exact.add(self.keys.astype(np.float32))
+        self.steps = 0
+        """Answers checked."""
+        self.at_exact = 0
+        """Of those, answers at the exact nearest distance."""
+        self._one_at_a_time = threading.Lock()
 
-    return count
+    def add(self, queries: np.ndarray, answer: np.ndarray) -> None:
+        """Check the answers ``answer`` to ``queries`` and count them."""
+        weighted = self.policy.weighted(queries)
+        with self._one_at_a_time:
+            # the exact nearest: faiss's ten nearest in float32, then the best of them in float64
+            _, near = self.exact.search(weighted.astype(np.float32), 10)
+            best = ((self.keys[near] - weighted[:, None, :]) ** 2).sum(axis=2).min(axis=1)
+            found = ((self.keys[answer] - weighted) ** 2).sum(axis=1)
+            self.steps += len(queries)
+            self.at_exact += int((found <= best * (1 + self.tolerance)).sum())
 
 
 def rerun_parser(doc: str, runs: str) -> argparse.ArgumentParser:

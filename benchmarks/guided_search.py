@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import threading
 import time
 from typing import Any
 
 import numpy as np
 
-from buffers import exact_answers, guided
+from buffers import ExactTally, guided
 from nnpolicy.policies import NN2, NNConfig, NNPolicy, guided_search
 from nnpolicy.policies.options import Engine
 from nnpolicy.rollout.episodes import EVALUATE
@@ -29,17 +28,12 @@ SETTINGS = ((0, 0.0), (1, 0.0), (8, 0.0), (8, 0.1), (8, 0.25))
 
 def measure(policy: NNPolicy, guidance: int, tolerance: float, episodes: int) -> dict[str, Any]:
     """Steps searched, recall against exact search, success and seconds per step, of a setting."""
-    at_exact = exact_answers(policy, 1e-12)
-    counts = {"steps": 0, "exact": 0}
+    tally = ExactTally(policy, 1e-12)
     original = guided_search.nearest
-    counting = threading.Lock()  # the streams of a batch check side by side
 
     def counted(policy_: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
         answer = original(policy_, queries, guide)
-        found = at_exact(queries, answer)
-        with counting:
-            counts["steps"] += len(queries)
-            counts["exact"] += found
+        tally.add(queries, answer)
         return answer
 
     with guided(policy, guidance, tolerance) as searched:
@@ -57,8 +51,8 @@ def measure(policy: NNPolicy, guidance: int, tolerance: float, episodes: int) ->
     row: dict[str, Any] = {"guidance": guidance, "tolerance": tolerance, "success": success}
     row["us_per_step"] = 1e6 * seconds / steps
     if guidance:
-        row["searched_share"] = searched_queries / counts["steps"]
-        row["recall"] = counts["exact"] / counts["steps"]
+        row["searched_share"] = searched_queries / tally.steps
+        row["recall"] = tally.at_exact / tally.steps
     return row
 
 

@@ -32,14 +32,13 @@ import argparse
 import contextlib
 import json
 import sys
-import threading
 import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from buffers import cheetah_nn2, exact_answers, fill, guided, one_stream
+from buffers import ExactTally, cheetah_nn2, fill, guided, one_stream
 from nnpolicy.policies import NN2, guided_search
 from nnpolicy.rollout.episodes import EVALUATE, TRAIN
 from throughput import gym_step_rate
@@ -78,15 +77,8 @@ def collection_rates(policy: NN2) -> tuple[float, float]:
 
 def recall(policy: NN2, guidance: int) -> tuple[float, int]:
     """Share of 100 evaluation episodes' steps answered at the exact nearest distance; steps."""
-    at_exact = exact_answers(policy, 1e-6)
-    counts = [0, 0]
-    counting = threading.Lock()  # the streams of a batch check side by side
-
-    def check(queries: np.ndarray, answer: np.ndarray) -> None:
-        found = at_exact(queries, answer)
-        with counting:
-            counts[0] += len(queries)
-            counts[1] += found
+    tally = ExactTally(policy, 1e-6)
+    check = tally.add
 
     if guidance:
         original: Callable[..., np.ndarray] = guided_search.nearest
@@ -114,7 +106,7 @@ def recall(policy: NN2, guidance: int) -> tuple[float, int]:
             policy.run_episodes(100, EVALUATE, 0, explore=False)
         finally:
             del policy.search
-    return counts[1] / counts[0], counts[0]
+    return tally.at_exact / tally.steps, tally.steps
 
 
 def main() -> None:

@@ -58,7 +58,7 @@ def cores() -> int:
 
 def fixed() -> int | None:
     """The count ``pinned`` or else ``NNPOLICY_THREADS`` fixes, or None when neither does."""
-    pinned_count: int | None = getattr(_this_thread, "pinned", None)
+    pinned_count = _pinned()
     if pinned_count is not None:
         return pinned_count
     value = os.environ.get(FIXED, "").strip()
@@ -136,7 +136,7 @@ def apply(count: int) -> None:
     libraries' count is the whole process's, and stays the one the main thread chose.
     """
     global _blas_applied, _controller
-    if getattr(_this_thread, "pinned", None) is None and count != _blas_applied:
+    if _pinned() is None and count != _blas_applied:
         from threadpoolctl import ThreadpoolController
 
         if _controller is None:
@@ -151,13 +151,19 @@ def apply(count: int) -> None:
     _this_thread.applied = count
 
 
+def _pinned() -> int | None:
+    """The count ``pinned`` fixes on this thread, or None."""
+    count: int | None = getattr(_this_thread, "pinned", None)
+    return count
+
+
 @contextmanager
 def pinned(count: int) -> Iterator[None]:
     """Every call made on this thread while the block runs gets ``count`` threads.
 
     For a thread that is one of several running side by side, each given its share of the cores.
     """
-    previous = getattr(_this_thread, "pinned", None)
+    previous = _pinned()
     _this_thread.pinned = max(1, int(count))
     try:
         yield

@@ -128,10 +128,9 @@ class HNSWIndex(FaissIndex):
         if ids.size == 0 or ids.min() >= 0:
             return  # the usual case, told at the cost of one pass
         missing = np.flatnonzero((ids < 0).any(axis=1))
-        if len(missing):
-            with _ONE_EXACT_SEARCH:
-                distances[missing], rows = faiss.knn(keys[missing], self.all_keys(), ids.shape[1])
-            ids[missing] = rows + self._removed
+        with _ONE_EXACT_SEARCH:
+            distances[missing], rows = faiss.knn(keys[missing], self.all_keys(), ids.shape[1])
+        ids[missing] = rows + self._removed
 
     def knn_from(
         self, queries: np.ndarray, k: int, starts: np.ndarray, ef: int

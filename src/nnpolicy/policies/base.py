@@ -195,7 +195,7 @@ class NNPolicy(ABC):
         apply (a policy that keeps batch state, a search whose answers depend on their batch,
         or too few episodes).
         """
-        alone = self.batch_free and not self.open_loop and self.index.answers_alone
+        alone = self.batch_free and self.index.answers_alone
         count = streams.stream_count(width) if alone else 1
         if count == 1:
             return [self._simulator(width)]
