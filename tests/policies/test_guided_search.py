@@ -1,6 +1,7 @@
 """Successor-guided search (``Engine.guidance``): NN-2 searches the index only when needed."""
 
 import dataclasses
+import threading
 
 import numpy as np
 import pytest
@@ -46,17 +47,20 @@ def evaluated(policy, method):
     queries that reached ``policy.index.<method>``, the steps and the episodes."""
     keys, counts = policy.index_keys(0), {"steps": 0, "exact": 0, "searched": 0}
     original, search = guided_search.nearest, getattr(policy.index, method)
+    counting = threading.Lock()  # the batch's streams call both side by side
 
     def checked(p, queries, guide):
         answer = original(p, queries, guide)
         distances = ((keys[None] - p.weighted(queries)[:, None]) ** 2).sum(axis=2)
-        counts["steps"] += len(queries)
         found = distances[np.arange(len(queries)), answer]
-        counts["exact"] += int((found <= distances.min(axis=1) * (1 + 1e-6)).sum())
+        with counting:
+            counts["steps"] += len(queries)
+            counts["exact"] += int((found <= distances.min(axis=1) * (1 + 1e-6)).sum())
         return answer
 
     def counted(queries, *args):
-        counts["searched"] += len(queries)
+        with counting:
+            counts["searched"] += len(queries)
         return search(queries, *args)
 
     setattr(policy.index, method, counted)

@@ -14,6 +14,7 @@ from nnpolicy.rollout import streams
 from nnpolicy.rollout.episodes import EVALUATE
 
 REACHER = "nnpolicy/SparseReacher-v0"
+CARTPOLE = "nnpolicy/SparseCartpoleSwingup-v0"  # Box2D, stepped in Python
 BEGUN = {"guidance": 4, "guide_tolerance": -1.0, "guide_ef": 8}
 
 
@@ -52,9 +53,10 @@ def test_nn2_on_the_graph_runs_the_same_episodes_in_streams_as_in_one_batch(
     assert [e.observations.tobytes() for e in first] == [e.observations.tobytes() for e in second]
 
 
-def holding_one_episode(policy_class, index: str):
+def holding_one_episode(policy_class, index: str, env_id: str = REACHER, steps: int | None = None):
     """A policy of ``index`` with one random-action episode stored (an empty one explores)."""
-    policy = policy_class(REACHER, NNConfig(engine=Engine(index=index)))
+    config = NNConfig(engine=Engine(index=index), max_episode_steps=steps)
+    policy = policy_class(env_id, config)
     policy.store(policy.run_episodes(1, EVALUATE, 0, explore=False))
     return policy
 
@@ -65,13 +67,23 @@ def test_streams_apply_only_to_nn2_on_a_search_that_answers_each_query_alone(
     monkeypatch.setenv(threads.FIXED, "2")
     graph = holding_one_episode(NN2, "hnsw")
     assert len(graph.streams_of(32)) == 2
-    assert len(graph.streams_of(15)) == 1  # streams of fewer than 8 episodes cost more
+    assert len(graph.streams_of(8)) == 2
+    assert len(graph.streams_of(7)) == 1  # streams of fewer than 4 episodes cost more
     assert len(holding_one_episode(NN2, "exact").streams_of(32)) == 1
     assert len(holding_one_episode(NN2, "ivf").streams_of(32)) == 1
     assert len(holding_one_episode(NN1, "hnsw").streams_of(32)) == 1
     monkeypatch.setenv(threads.FIXED, "1")
     assert len(graph.streams_of(32)) == 1
     assert streams.stream_widths(17, 2) == [9, 8]
+
+
+def test_a_simulator_stepped_in_python_runs_one_stream(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(threads.FIXED, "2")
+    graph = holding_one_episode(NN2, "hnsw", CARTPOLE, steps=20)
+    simulators = graph.streams_of(100)
+    assert len(simulators) == 1  # it holds Python's lock while it steps
+    assert not simulators[0].releases_lock
+    assert holding_one_episode(NN2, "hnsw").streams_of(100)[0].releases_lock
 
 
 class Failing:

@@ -7,6 +7,7 @@ training protocol that drives any of them (iterations, evaluation, metrics) is
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,7 +31,13 @@ from nnpolicy.policies.noise import STEPWISE_KINDS, episode_noise
 from nnpolicy.policies.protocol import METRIC_COLUMNS, EvaluationResult
 from nnpolicy.rollout import streams
 from nnpolicy.rollout.episodes import Episode
-from nnpolicy.rollout.make import check_success_info, horizon, make_env, make_simulator
+from nnpolicy.rollout.make import (
+    check_success_info,
+    horizon,
+    make_env,
+    make_simulator,
+    simulator_class,
+)
 from nnpolicy.rollout.simulators import BatchSimulator
 
 __all__ = ["METRIC_COLUMNS", "EvaluationResult", "NNPolicy", "PredictState"]
@@ -193,10 +200,10 @@ class NNPolicy(ABC):
         """A batch of ``width`` closed-loop episodes as streams (``rollout.streams``): one
         simulator a stream, each stepping on one thread; a single one where streams do not
         apply (a policy that keeps batch state, a search whose answers depend on their batch,
-        or too few episodes).
+        or too few episodes for its simulator, ``streams.min_width``).
         """
         alone = self.batch_free and self.index.answers_alone
-        count = streams.stream_count(width) if alone else 1
+        count = streams.stream_count(width, self._steps_unlocked) if alone else 1
         if count == 1:
             return [self._simulator(width)]
         if (width, count) not in self._stream_simulators:
@@ -206,6 +213,15 @@ class NNPolicy(ABC):
                     for part in streams.stream_widths(width, count)
                 ]
         return self._stream_simulators[width, count]
+
+    @functools.cached_property
+    def _steps_unlocked(self) -> bool:
+        """Whether this policy's simulator steps with Python's lock released."""
+        env = self.make_env()
+        try:
+            return simulator_class(env, self.config.engine.simulator).releases_lock
+        finally:
+            env.close()
 
     def simulator_of(self, envs: list[gym.Env[np.ndarray, np.ndarray]]) -> BatchSimulator:
         """A batch over ``envs``, stepped as the config's engine says."""

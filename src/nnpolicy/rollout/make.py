@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -15,6 +15,9 @@ from nnpolicy.envs import ActionRepeat, suites
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.rollout.simulators import BatchSimulator, GymnasiumBatch
 from nnpolicy.validation import PROBABILITY, check_value
+
+if TYPE_CHECKING:
+    from nnpolicy.rollout.mujoco_batch import MujocoBatch
 
 
 def make_env(
@@ -129,17 +132,26 @@ def horizon(env: gym.Env[Any, Any], action_repeat: int) -> int:
 SIMULATORS = ("auto", "gymnasium")
 
 
-def make_simulator(
-    envs: Sequence[gym.Env[np.ndarray, np.ndarray]], kind: str = "auto"
-) -> BatchSimulator:
-    """A batch over ``envs``: MuJoCo's own for the MuJoCo tasks under ``auto``, else Gymnasium.
-
-    Both give the same episodes bit for bit; the MuJoCo batch is faster.
+def simulator_class(
+    env: gym.Env[np.ndarray, np.ndarray], kind: str = "auto"
+) -> type[MujocoBatch] | type[GymnasiumBatch]:
+    """The batch ``make_simulator`` makes of copies of ``env``: MuJoCo's own for the MuJoCo
+    tasks under ``auto``, else Gymnasium's environments stepped in a loop.
     """
     if kind not in SIMULATORS:
         raise NNPolicyError(f"unknown simulator {kind!r}; choose one of {', '.join(SIMULATORS)}")
     from nnpolicy.rollout import mujoco_batch
 
-    if kind == "auto" and mujoco_batch.supports(envs[0]):
-        return mujoco_batch.MujocoBatch(envs)
-    return GymnasiumBatch(envs)
+    if kind == "auto" and mujoco_batch.supports(env):
+        return mujoco_batch.MujocoBatch
+    return GymnasiumBatch
+
+
+def make_simulator(
+    envs: Sequence[gym.Env[np.ndarray, np.ndarray]], kind: str = "auto"
+) -> BatchSimulator:
+    """A batch over ``envs`` (``simulator_class``).
+
+    Both kinds give the same episodes bit for bit; the MuJoCo batch is faster.
+    """
+    return simulator_class(envs[0], kind)(envs)

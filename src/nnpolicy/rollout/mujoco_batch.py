@@ -10,7 +10,7 @@ in C by ``Batch.rollout``; NN-2 steps closed loop with one call per environment 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, cast
+from typing import Any, ClassVar, cast
 
 import gymnasium as gym
 import mujoco
@@ -37,6 +37,8 @@ def supports(env: gym.Env[Any, Any]) -> bool:
 
 class MujocoBatch:
     """Up to ``len(envs)`` episodes of one MuJoCo task in a ``mujoco.batch.Batch``."""
+
+    releases_lock: ClassVar[bool] = True  # mujoco.batch steps in C++ without Python's lock
 
     def __init__(self, envs: Sequence[gym.Env[np.ndarray, np.ndarray]], nthread: int | None = None):
         self.envs = list(envs)

@@ -8,7 +8,7 @@ simulator has a faster way to replay fixed action sequences, ``open_loop``.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -16,6 +16,10 @@ import numpy as np
 
 class BatchSimulator(Protocol):
     """Several episodes of one environment, advanced together."""
+
+    releases_lock: ClassVar[bool]
+    """Whether it steps with Python's lock released, so that other threads run meanwhile (the
+    batch's streams, ``rollout.streams``)."""
 
     def reset(self, seeds: Sequence[int]) -> np.ndarray:
         """Start ``len(seeds)`` episodes; their first observations (b, obs)."""
@@ -56,6 +60,8 @@ class GymnasiumBatch:
     ``python benchmarks/gymnasium_batch.py`` measures both on the tasks that step through
     Gymnasium: the same episodes, bit for bit, and this batch the faster on each.
     """
+
+    releases_lock: ClassVar[bool] = False  # Python steps each environment
 
     def __init__(self, envs: Sequence[gym.Env[np.ndarray, np.ndarray]]):
         self.envs = list(envs)

@@ -5,11 +5,13 @@ cores for its own call, neither twice as fast on two cores as on one, and the Py
 them runs on one core. Cut into streams of contiguous episodes, each with its own simulator and
 one thread, one stream's search runs while another's simulation (or its Python) does: faiss and
 MuJoCo release Python's lock while they work. ``benchmarks/started_search.py`` measures the
-gain (``docs/speed.md``).
+gain, ``benchmarks/stream_width.py`` how it depends on the width and the simulator
+(``docs/speed.md``).
 
 The episodes are the same as in one batch only where a query's answer does not depend on the
 queries beside it (``NeighbourIndex.answers_alone``: the graph), so the policies run in streams
-only then; and a stream is never narrower than ``MIN_WIDTH`` episodes.
+only then, only on a simulator that steps with Python's lock released (MuJoCo's batch), and
+never in streams narrower than ``MIN_WIDTH`` episodes.
 """
 
 from __future__ import annotations
@@ -24,16 +26,21 @@ from nnpolicy import threads
 from nnpolicy.rollout.episodes import Episode, EpisodePlan, Retriever, run_batch
 from nnpolicy.rollout.simulators import BatchSimulator
 
-MIN_WIDTH = 8
-"""The fewest episodes a stream runs. The gain was measured on batches of 100 (two streams of
-50); a narrow stream pays the same Python a call for fewer episodes, so narrower ones are not
-made (a choice, not a measured optimum)."""
+MIN_WIDTH = 4
+"""The fewest episodes a stream runs. ``benchmarks/stream_width.py`` on Sparse Half-Cheetah: two
+streams of 4 episodes or more were faster than one stream in each run, of 1 episode slower (a
+stream pays the same Python a call for fewer episodes)."""
 
 
-def stream_count(width: int) -> int:
+def stream_count(width: int, releases_lock: bool = True) -> int:
     """How many streams a batch of ``width`` episodes runs in: this run's share of the cores,
-    no more than ``MIN_WIDTH``-episode streams allow, at least one.
+    no more than ``MIN_WIDTH``-episode streams allow, at least one; one on a simulator that
+    holds Python's lock while it steps (``BatchSimulator.releases_lock`` False: Gymnasium's
+    environments, where only the searches could overlap, and ``stream_width.py`` measured no
+    gain on Sparse Double Pendulum).
     """
+    if not releases_lock:
+        return 1
     return max(1, min(threads.share(), width // MIN_WIDTH))
 
 
