@@ -1,6 +1,8 @@
 """A batch run as streams on several threads (``rollout.streams``): the same episodes as one."""
 
+import signal
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -106,3 +108,50 @@ def test_a_failure_in_a_stream_reaches_the_caller(monkeypatch: pytest.MonkeyPatc
     plans = paper_plans(policy, range(16), EVALUATE, 0, explore=False).plans
     with pytest.raises(NNPolicyError, match="the retrieval failed at this step"):
         streams.run_streams(simulators, plans, Failing(), policy.action_space)
+
+
+class Slow:
+    """A retriever that takes a millisecond a step; the first stream to act runs ``first``."""
+
+    open_loop = False
+
+    def __init__(self, first):
+        self.first, self.steps, self.lock = first, {}, threading.Lock()
+
+    def begin(self, first: np.ndarray) -> np.ndarray:
+        return first
+
+    def act(self, state, observations, step, rows):
+        with self.lock:
+            name = threading.current_thread().name
+            self.steps[name] = self.steps.get(name, 0) + 1
+            leading = next(iter(self.steps)) == name
+        if leading and step == 2:
+            self.first()
+        time.sleep(0.001)
+        return np.zeros((len(rows), 2))
+
+
+def fail() -> None:
+    raise NNPolicyError("the retrieval failed at this step")
+
+
+def interrupt() -> None:  # Ctrl-C, which reaches the main thread only
+    signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+
+
+@pytest.mark.parametrize(
+    ("first", "raised"), [(fail, NNPolicyError), (interrupt, KeyboardInterrupt)]
+)
+def test_a_failure_or_a_ctrl_c_ends_every_stream_at_its_next_step(
+    monkeypatch: pytest.MonkeyPatch, first, raised
+) -> None:
+    monkeypatch.setenv(threads.FIXED, "2")
+    policy = holding_one_episode(NN2, "hnsw", steps=500)
+    simulators = policy.streams_of(16)
+    plans = paper_plans(policy, range(16), EVALUATE, 0, explore=False).plans
+    retriever = Slow(first)
+    with pytest.raises(raised):
+        streams.run_streams(simulators, plans, retriever, policy.action_space)
+    assert len(retriever.steps) == 2  # both streams ran, and neither ran its 500 steps
+    assert max(retriever.steps.values()) < 100

@@ -16,8 +16,10 @@ never in streams narrower than ``MIN_WIDTH`` episodes.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -49,6 +51,28 @@ def stream_widths(width: int, streams: int) -> list[int]:
     return [len(part) for part in np.array_split(np.arange(width), streams) if len(part)]
 
 
+class _Stopped(Exception):
+    """A stream ended early: another one failed, or the caller was interrupted."""
+
+
+class _Stoppable:
+    """A stream's view of the batch's retriever: once ``stop`` is set, its next step raises
+    ``_Stopped``, so that a failure or a Ctrl-C does not wait for the rest of the batch.
+    """
+
+    def __init__(self, retriever: Retriever, stop: threading.Event):
+        self.retriever, self.stop = retriever, stop
+        self.open_loop = retriever.open_loop
+
+    def begin(self, first_observations: np.ndarray) -> Any:
+        return self.retriever.begin(first_observations)
+
+    def act(self, state: Any, observations: np.ndarray, step: int, rows: np.ndarray) -> np.ndarray:
+        if self.stop.is_set():
+            raise _Stopped
+        return self.retriever.act(state, observations, step, rows)
+
+
 def run_streams(
     simulators: Sequence[BatchSimulator],
     plans: Sequence[EpisodePlan],
@@ -59,18 +83,33 @@ def run_streams(
 
     Stream i runs the i-th contiguous part of ``plans`` on ``simulators[i]`` (which must hold
     at least as many episodes), with one thread for each of its calls; the episodes come back
-    in the order of ``plans``.
+    in the order of ``plans``. The first failure in a stream, or an interruption of the caller,
+    ends the other streams at their next step and reaches the caller.
     """
     widths = stream_widths(len(plans), len(simulators))
     if len(widths) <= 1:
         return run_batch(simulators[0], plans, retriever, action_space)
     starts = np.concatenate([[0], np.cumsum(widths)])
+    stop = threading.Event()
+    stoppable = _Stoppable(retriever, stop)
 
     def run(stream: int) -> list[Episode]:
         part = plans[starts[stream] : starts[stream + 1]]
         with threads.pinned(1):
-            return run_batch(simulators[stream], part, retriever, action_space)
+            return run_batch(simulators[stream], part, stoppable, action_space)
 
-    with ThreadPoolExecutor(len(widths), thread_name_prefix="nnpolicy-stream") as pool:
-        finished = list(pool.map(run, range(len(widths))))
+    pool = ThreadPoolExecutor(len(widths), thread_name_prefix="nnpolicy-stream")
+    try:
+        futures = [pool.submit(run, stream) for stream in range(len(widths))]
+        wait(futures, return_when=FIRST_EXCEPTION)
+        for future in futures:
+            failure = future.exception() if future.done() else None
+            if failure is not None:
+                raise failure
+        finished = [future.result() for future in futures]
+    except BaseException:
+        stop.set()
+        raise
+    finally:
+        pool.shutdown(wait=True)
     return [episode for part in finished for episode in part]
