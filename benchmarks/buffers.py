@@ -159,6 +159,23 @@ class ExactTally:
             self.at_exact += int((found <= best * (1 + self.tolerance)).sum())
 
 
+def whole_numbers(
+    parser: argparse.ArgumentParser, option: str, text: str, least: int, most: int | None = None
+) -> list[int]:
+    """The numbers of ``option``'s comma-separated ``text``, sorted; a one-line refusal unless
+    each is a whole number from ``least`` (to ``most``).
+    """
+    try:
+        numbers = sorted(int(number) for number in text.split(","))
+    except ValueError:
+        parser.error(f"{option} takes whole numbers separated by commas, got {text!r}")
+    if numbers[0] < least or (most is not None and numbers[-1] > most):
+        parser.error(
+            f"{option}: each number from {least:,}" + ("" if most is None else f" to {most:,}")
+        )
+    return numbers
+
+
 def rerun_parser(doc: str, runs: str) -> argparse.ArgumentParser:
     """The options of a script that retrains runs of a committed sweep (``--runs`` default
     ``runs``) into a folder of its own, on a local pool.

@@ -46,7 +46,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from buffers import EPISODE_STEPS as EPISODE_STEPS_FILLED
-from buffers import cheetah_nn2, fill, guided, random_episodes
+from buffers import cheetah_nn2, fill, guided, random_episodes, whole_numbers
 from nnpolicy.index import INDEX_KINDS, HNSWIndex
 from nnpolicy.policies import NN2, guided_search, state_histories
 from nnpolicy.rollout.episodes import EVALUATE
@@ -226,12 +226,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=5.0, help="search time per design")
     parser.add_argument("--index", default="auto", choices=INDEX_KINDS, help="ours-default's")
     args = parser.parse_args()
-    try:
-        sizes = sorted(int(size) for size in args.sizes.split(","))
-    except ValueError:
-        parser.error(f"--sizes takes whole numbers separated by commas, got {args.sizes!r}")
-    if sizes[0] < 2 * INSERTED:
-        parser.error(f"--sizes: each size at least {2 * INSERTED} tuples")
+    sizes = whole_numbers(parser, "--sizes", args.sizes, 2 * INSERTED)
     if args.seconds <= 0:
         parser.error("--seconds takes a positive number")
     policy = cheetah_nn2(args.index)

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from buffers import ExactTally, cheetah_nn2, fill, guided, one_stream
+from buffers import ExactTally, cheetah_nn2, fill, guided, one_stream, whole_numbers
 from nnpolicy.policies import NN2, guided_search
 from nnpolicy.rollout.episodes import EVALUATE, TRAIN
 from throughput import gym_step_rate
@@ -116,12 +116,7 @@ def main() -> None:
     parser.add_argument("--sizes", default="100000,1000000", help="buffer sizes, in tuples")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
-    try:
-        sizes = sorted(int(size) for size in args.sizes.split(","))
-    except ValueError:
-        parser.error(f"--sizes takes whole numbers separated by commas, got {args.sizes!r}")
-    if sizes[0] < 1_000:
-        parser.error("--sizes: each size at least 1000 tuples")
+    sizes = whole_numbers(parser, "--sizes", args.sizes, 1_000)
     policy = cheetah_nn2("hnsw")
     rows: list[dict[str, Any]] = []
     iteration = 100

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from buffers import EPISODE_STEPS, fill, one_stream
+from buffers import EPISODE_STEPS, fill, one_stream, whole_numbers
 from nnpolicy import threads
 from nnpolicy.policies import NN2, NNConfig
 from nnpolicy.rollout import streams
@@ -89,12 +89,7 @@ def main() -> None:
     parser.add_argument("--widths", default="2,4,6,8,10,16,32,100", help="batch widths")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
-    try:
-        widths = sorted(int(width) for width in args.widths.split(","))
-    except ValueError:
-        parser.error(f"--widths takes whole numbers separated by commas, got {args.widths!r}")
-    if widths[0] < 1 or widths[-1] > EPISODES:
-        parser.error(f"--widths: each width from 1 to {EPISODES}")
+    widths = whole_numbers(parser, "--widths", args.widths, 1, EPISODES)
     if args.tuples < 1_000:
         parser.error("--tuples: at least 1000")
     rows: list[dict[str, Any]] = []
