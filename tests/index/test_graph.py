@@ -165,3 +165,24 @@ def test_auto_begins_its_search_at_the_starts_once_it_is_the_graph():
     reference = BruteForceIndex(16)
     reference.add(keys)
     assert np.mean(rows[:, 0] == reference.search(queries)[1]) >= 0.95
+
+
+def test_a_short_rows_exact_answer_is_the_same_whatever_its_batch_and_thread_count():
+    rng = np.random.default_rng(0)
+    index = HNSWIndex.from_keys(rng.standard_normal((20_000, 68)))
+    queries = rng.standard_normal((100, 68)).astype(np.float32)
+
+    def answered(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Exact answers to ``rows`` of the queries, as if the graph had left them short."""
+        distances = np.zeros((len(rows), 10), dtype=np.float32)
+        ids = np.full((len(rows), 10), -1, dtype=np.int64)
+        index._answer_missing_exactly(queries[rows], distances, ids)
+        return distances, ids
+
+    threads.apply(2)  # the distances of a batch, and on two threads, round otherwise
+    together = answered(np.arange(100))
+    threads.apply(1)
+    for row in range(100):
+        alone = answered(np.array([row]))
+        assert together[0][row].tobytes() == alone[0][0].tobytes()
+        np.testing.assert_array_equal(together[1][row], alone[1][0])

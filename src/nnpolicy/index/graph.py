@@ -17,7 +17,6 @@ batches, give the same graph, whether or not it was saved and loaded between two
 
 from __future__ import annotations
 
-import threading
 from typing import Any
 
 import faiss
@@ -31,11 +30,6 @@ LINKS = 32
 EF_SEARCH = 32
 EF_CONSTRUCTION = 40
 LEVEL_SEED = 12345  # faiss's own seed for a new graph
-_ONE_EXACT_SEARCH = threading.Lock()
-"""Held by the exact search of the rows a graph search left short. The streams of a batch
-(``rollout.streams``) search the graph side by side, and faiss's BLAS (an OpenMP build of
-OpenBLAS) returns wrong neighbours when two threads call it at once, as exact search of 20 or
-more queries does; the graph's own search calls no BLAS."""
 
 
 class HNSWIndex(FaissIndex):
@@ -124,13 +118,23 @@ class HNSWIndex(FaissIndex):
     def _answer_missing_exactly(
         self, keys: np.ndarray, distances: np.ndarray, ids: np.ndarray
     ) -> None:
-        """Rows where the graph found fewer than k live keys: exact search over the live keys."""
+        """Rows where the graph found fewer than k live keys: exact search over the live keys.
+
+        One row at a time on one thread, so that a row's answer is the same whatever rows share
+        its batch and however many threads the run has: faiss rounds the distances of a batch of
+        20 queries or more (computed in BLAS) and of a search on several threads otherwise. Nor
+        is BLAS safe here: the streams of a batch (``rollout.streams``) search the graph side by
+        side, and faiss's BLAS (an OpenMP build of OpenBLAS) returns wrong neighbours when two
+        threads call it at once.
+        """
         if ids.size == 0 or ids.min() >= 0:
             return  # the usual case, told at the cost of one pass
-        missing = np.flatnonzero((ids < 0).any(axis=1))
-        with _ONE_EXACT_SEARCH:
-            distances[missing], rows = faiss.knn(keys[missing], self.all_keys(), ids.shape[1])
-        ids[missing] = rows + self._removed
+        live = self.all_keys()
+        with threads.pinned(1):
+            threads.apply(1)
+            for row in np.flatnonzero((ids < 0).any(axis=1)):
+                distances[row], found = faiss.knn(keys[row : row + 1], live, ids.shape[1])
+                ids[row] = found[0] + self._removed
 
     def knn_from(
         self, queries: np.ndarray, k: int, starts: np.ndarray, ef: int
