@@ -200,7 +200,7 @@ class NNPolicy(ABC):
         """A batch of ``width`` closed-loop episodes as streams (``rollout.streams``): one
         simulator a stream, each stepping on one thread; a single one where streams do not
         apply (a policy that keeps batch state, a search whose answers depend on their batch,
-        or too few episodes for its simulator, ``streams.min_width``).
+        a simulator stepped in Python, or too few episodes: ``streams.stream_count``).
         """
         alone = self.batch_free and self.index.answers_alone
         count = streams.stream_count(width, self._steps_unlocked) if alone else 1
