@@ -93,7 +93,7 @@ def one_stream() -> Iterator[None]:
     before streams: the reference the streams' gain is measured against.
     """
     count = streams.stream_count
-    streams.stream_count = lambda width, releases_lock=True: 1
+    streams.stream_count = lambda width, releases_lock: 1
     try:
         yield
     finally:

@@ -43,11 +43,16 @@ EPISODES = 100
 REPEATS = 3
 
 
+def streams_forced(width: int) -> int:
+    """The streams ``every_stream`` cuts a batch of ``width`` episodes into: one a core."""
+    return max(1, min(threads.share(), width))
+
+
 @contextlib.contextmanager
 def every_stream() -> Iterator[None]:
-    """Collection in one stream a core for any batch of two episodes or more."""
+    """Collection in one stream a core for any batch of two episodes or more, on any simulator."""
     count = streams.stream_count
-    streams.stream_count = lambda width, releases_lock=True: max(1, min(threads.share(), width))
+    streams.stream_count = lambda width, releases_lock: streams_forced(width)
     try:
         yield
     finally:
@@ -105,8 +110,8 @@ def main() -> None:
                 "task": task,
                 "tuples": policy.buffer.steps,
                 "width": width,
-                "streams": min(threads.share(), width),
-                "stream_width": width // min(threads.share(), width),
+                "streams": streams_forced(width),
+                "stream_width": width // streams_forced(width),
                 "steps_s_one_stream": one,
                 "steps_s_streams": many,
                 "streams_over_one_stream": many / one,

@@ -7,7 +7,6 @@ training protocol that drives any of them (iterations, evaluation, metrics) is
 
 from __future__ import annotations
 
-import functools
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -98,6 +97,8 @@ class NNPolicy(ABC):
         self.action_space: gym.spaces.Box = probe.action_space  # type: ignore[assignment]
         self.action_size = int(self.action_space.shape[0])
         self.horizon = horizon(probe, self.config.action_repeat)
+        self._steps_unlocked = simulator_class(probe, self.config.engine.simulator).releases_lock
+        """Whether this policy's simulator steps with Python's lock released (its streams)."""
         probe.close()
         refusal = self.config.refusal(self.kind)
         if refusal is not None:
@@ -213,15 +214,6 @@ class NNPolicy(ABC):
                     for part in streams.stream_widths(width, count)
                 ]
         return self._stream_simulators[width, count]
-
-    @functools.cached_property
-    def _steps_unlocked(self) -> bool:
-        """Whether this policy's simulator steps with Python's lock released."""
-        env = self.make_env()
-        try:
-            return simulator_class(env, self.config.engine.simulator).releases_lock
-        finally:
-            env.close()
 
     def simulator_of(self, envs: list[gym.Env[np.ndarray, np.ndarray]]) -> BatchSimulator:
         """A batch over ``envs``, stepped as the config's engine says."""

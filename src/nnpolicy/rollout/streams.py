@@ -34,7 +34,7 @@ streams of 4 episodes or more were faster than one stream in each run, of 1 epis
 stream pays the same Python a call for fewer episodes)."""
 
 
-def stream_count(width: int, releases_lock: bool = True) -> int:
+def stream_count(width: int, releases_lock: bool) -> int:
     """How many streams a batch of ``width`` episodes runs in: this run's share of the cores,
     no more than ``MIN_WIDTH``-episode streams allow, at least one; one on a simulator that
     holds Python's lock while it steps (``BatchSimulator.releases_lock`` False: Gymnasium's
