@@ -1,7 +1,7 @@
 """NN-2's search begun at the successors (``--guidance K --guide-ef E``) against the graph's own
 search, on the Half-Cheetah histories NN-2 meets, at growing buffers, measured in one run.
 
-Usage: python benchmarks/started_search.py [--sizes 100000,1000000] [--json]
+Usage: python benchmarks/started_search.py [--sizes 100000,1000000] [--settings 1,2,...] [--json]
 
 One NN-2 buffer on Sparse Half-Cheetah (the graph index, ``--index hnsw``) is filled with real
 random-action episodes of 200 steps. At each size, one Gymnasium ``HalfCheetah-v5`` is stepped
@@ -22,8 +22,10 @@ for its rate, and then each setting of SETTINGS is measured on the same buffer a
 The settings: the graph searched from its top every step (the policy's own search, 32
 candidates); every step begun at the successors of the previous step's 8 nearest (tolerance
 -1: no step is answered by the successors alone) keeping 16 or 24 candidates; and successors
-taken at tolerance -0.1 or 0, the other steps begun at them with 16. Each row also goes to
-stderr (to stdout without --json) as soon as it is measured.
+taken at tolerance -0.1 or 0, the other steps begun at them with 16; and successors taken at
+tolerance -0.1, the other steps begun at them with 24. ``--settings`` measures only the
+settings of those numbers (1 to 6, in the order above). Each row also goes to stderr (to
+stdout without --json) as soon as it is measured.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ SETTINGS: tuple[tuple[str, int, float, int], ...] = (
     ("begun at the successors, 24 candidates", 8, -1.0, 24),
     ("successors at tolerance -0.1, else begun there with 16", 8, -0.1, 16),
     ("successors at tolerance 0, else begun there with 16", 8, 0.0, 16),
+    ("successors at tolerance -0.1, else begun there with 24", 8, -0.1, 24),
 )
 """(name, guidance K, tolerance T, guide_ef E) of each setting measured."""
 REPEATS = 3
@@ -114,16 +117,23 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
     )
     parser.add_argument("--sizes", default="100000,1000000", help="buffer sizes, in tuples")
+    parser.add_argument(
+        "--settings",
+        default=",".join(str(n) for n in range(1, len(SETTINGS) + 1)),
+        help=f"the settings to measure, by number (1 to {len(SETTINGS)}); default: all",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     sizes = whole_numbers(parser, "--sizes", args.sizes, 1_000)
+    chosen = whole_numbers(parser, "--settings", args.settings, 1, len(SETTINGS))
+    settings = [SETTINGS[n - 1] for n in dict.fromkeys(chosen)]
     policy = cheetah_nn2("hnsw")
     rows: list[dict[str, Any]] = []
     iteration = 100
     for size in sizes:
         iteration = fill(policy, size, iteration)
         gym_rate = gym_step_rate(20_000)
-        for name, guidance, tolerance, ef in SETTINGS:
+        for name, guidance, tolerance, ef in settings:
             with guided(policy, guidance, tolerance, ef) as searched:
                 rate, one = collection_rates(policy)
                 searched[0] = 0

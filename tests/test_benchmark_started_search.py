@@ -38,3 +38,13 @@ def test_the_streams_and_one_stream_are_timed_on_the_same_episodes(monkeypatch):
     assert len(policy.streams_of(100)) == 2
     in_streams, in_one = started_search.collection_rates(policy)
     assert in_streams > 0 and in_one > 0
+
+
+@pytest.mark.parametrize("settings", ["0", "7", "1,x", ""])
+def test_bad_settings_are_refused_in_one_line(settings):
+    script = Path(__file__).parents[1] / "benchmarks" / "started_search.py"
+    ran = subprocess.run(
+        [sys.executable, str(script), "--settings", settings], capture_output=True, text=True
+    )
+    assert ran.returncode == 2 and "--settings" in ran.stderr.splitlines()[-1]
+    assert "Traceback" not in ran.stderr
