@@ -147,13 +147,19 @@ class ExactTally:
         """Of those, answers at the exact nearest distance."""
         self._one_at_a_time = threading.Lock()
 
+    def nearest_squared(self, weighted: np.ndarray) -> np.ndarray:
+        """The exact nearest squared distance of each weighted query, in float64: faiss's ten
+        nearest in float32, then the best of them in float64. Not safe beside another BLAS call
+        (``add`` holds the lock).
+        """
+        _, near = self.exact.search(np.ascontiguousarray(weighted, dtype=np.float32), 10)
+        return ((self.keys[near] - weighted[:, None, :]) ** 2).sum(axis=2).min(axis=1)
+
     def add(self, queries: np.ndarray, answer: np.ndarray) -> None:
         """Check the answers ``answer`` to ``queries`` and count them."""
         weighted = self.policy.weighted(queries)
         with self._one_at_a_time:
-            # the exact nearest: faiss's ten nearest in float32, then the best of them in float64
-            _, near = self.exact.search(weighted.astype(np.float32), 10)
-            best = ((self.keys[near] - weighted[:, None, :]) ** 2).sum(axis=2).min(axis=1)
+            best = self.nearest_squared(weighted)
             found = ((self.keys[answer] - weighted) ** 2).sum(axis=1)
             self.steps += len(queries)
             self.at_exact += int((found <= best * (1 + self.tolerance)).sum())
