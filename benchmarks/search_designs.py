@@ -64,8 +64,7 @@ def from_top(graph: HNSWIndex, ef: int) -> Step:
     """The graph searched from its top keeping ``ef`` candidates."""
 
     def step(queries: np.ndarray, previous: np.ndarray, distances: np.ndarray) -> Any:
-        graph._index.hnsw.efSearch = ef  # the graph's own setting, for this design only
-        squared, found = graph.knn(queries, CANDIDATES)
+        squared, found = graph.knn(queries, CANDIDATES, ef)
         return found, np.sqrt(np.maximum(squared, 0.0)), len(queries)
 
     return step
@@ -99,8 +98,7 @@ def reduced(keys: np.ndarray, ef: int, graph: HNSWIndex, pca: Any) -> Step:
     """A graph of the keys' principal components, its ``RERANKED`` nearest re-ranked."""
 
     def step(queries: np.ndarray, previous: np.ndarray, distances: np.ndarray) -> Any:
-        graph._index.hnsw.efSearch = ef
-        _, rows = graph.knn(pca.apply(queries.astype(np.float32)), RERANKED)
+        _, rows = graph.knn(pca.apply(queries.astype(np.float32)), RERANKED, ef)
         near = np.sqrt(((keys[rows] - queries[:, None, :]) ** 2).sum(axis=2))
         order = np.argsort(near, axis=1, kind="stable")[:, :CANDIDATES]
         found = np.take_along_axis(rows, order, axis=1)

@@ -186,3 +186,17 @@ def test_a_short_rows_exact_answer_is_the_same_whatever_its_batch_and_thread_cou
         alone = answered(np.array([row]))
         assert together[0][row].tobytes() == alone[0][0].tobytes()
         np.testing.assert_array_equal(together[1][row], alone[1][0])
+
+
+def test_a_search_may_keep_other_candidates_than_the_graphs_own():
+    keys = manifold_keys(20_000, seed=4)
+    queries = keys[::40] + 0.05 * np.random.default_rng(4).standard_normal((500, keys.shape[1]))
+    index = HNSWIndex.from_keys(keys)
+    own = index.knn(queries, 4)
+    for got, want in zip(index.knn(queries, 4, ef=32), own, strict=True):
+        np.testing.assert_array_equal(got, want)  # the graph's own 32, asked for by name
+    exact = BruteForceIndex(keys.shape[1])
+    exact.add(keys)
+    best = exact.knn(queries, 1)[1][:, 0]
+    few, many = (float(np.mean(index.knn(queries, 1, ef=e)[1][:, 0] == best)) for e in (1, 64))
+    assert few < many and index.ef_search == 32  # the graph's own setting untouched

@@ -88,17 +88,21 @@ class HNSWIndex(FaissIndex):
         self._index.hnsw.rng = faiss.RandomGenerator(level_seed)  # type: ignore[attr-defined]
         self._index.add(keys)
 
-    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    def knn(
+        self, queries: np.ndarray, k: int, ef: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Approximate ``k`` nearest live keys of each query, nearest first, never missing.
 
-        A query for which the graph search found fewer than ``k`` live keys (possible only
-        among many dead ones) is answered by exact search over the live keys.
+        ``ef``: the candidates this search keeps, instead of the graph's ``ef_search``. A query
+        for which the graph search found fewer than ``k`` live keys (possible only among many
+        dead ones) is answered by exact search over the live keys.
         """
         k = check_k(k, len(self))
         keys = as_keys(queries, self.dim)
         self.use_threads_for(len(keys))
-        if self._removed:
-            params, live = self._live_only(self.ef_search)  # live: the selector params points to
+        if self._removed or ef is not None:
+            # live: the selector params points to
+            params, live = self._live_only(self.ef_search if ef is None else int(ef))
             distances, ids = self._index.search(keys, k, params=params)
         else:
             distances, ids = self._index.search(keys, k)
