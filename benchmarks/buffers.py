@@ -11,11 +11,14 @@ import argparse
 import contextlib
 import ctypes
 import gc
+import json
 import os
+import sys
 import threading
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import faiss
 import numpy as np
@@ -163,6 +166,14 @@ class ExactTally:
             found = ((self.keys[answer] - weighted) ** 2).sum(axis=1)
             self.steps += len(queries)
             self.at_exact += int((found <= best * (1 + self.tolerance)).sum())
+
+
+def show_row(row: dict[str, Any], rows: list[dict[str, Any]], as_json: bool) -> None:
+    """Keep ``row`` in ``rows`` and print it at once: on stderr under ``--json`` (whose stdout
+    is the one JSON object printed at the end), else on stdout.
+    """
+    rows.append(row)
+    print(json.dumps(row), file=sys.stderr if as_json else sys.stdout, flush=True)
 
 
 def whole_numbers(

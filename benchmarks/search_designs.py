@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -33,7 +32,7 @@ from typing import Any
 import faiss
 import numpy as np
 
-from buffers import ExactTally, cheetah_nn2, fill
+from buffers import ExactTally, cheetah_nn2, fill, show_row
 from nnpolicy import threads
 from nnpolicy.index import HNSWIndex
 from nnpolicy.policies import NN2, guided_search, state_histories
@@ -196,8 +195,7 @@ def main() -> None:
             for set_name, histories in sets.items():
                 for measured, value in measure(step, keys, histories, best[set_name]).items():
                     row[f"{measured}_{set_name}"] = value
-            rows.append(row)
-            print(json.dumps(row), file=sys.stderr if args.json else sys.stdout, flush=True)
+            show_row(row, rows, args.json)
     if args.json:
         print(json.dumps({"rows": rows}, indent=1))
 

@@ -33,14 +33,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import sys
 import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from buffers import ExactTally, cheetah_nn2, fill, guided, one_stream, whole_numbers
+from buffers import ExactTally, cheetah_nn2, fill, guided, one_stream, show_row, whole_numbers
 from nnpolicy.policies import NN2, guided_search
 from nnpolicy.rollout.episodes import EVALUATE, TRAIN
 from throughput import gym_step_rate
@@ -61,9 +60,11 @@ def collection_rates(policy: NN2) -> tuple[float, float]:
     """Median steps/s of ``REPEATS`` collections of the same 100 exploring episodes, in the
     policy's streams and in one stream (``one_stream``), taken in turns.
 
-    Refuses episodes that differ between the two.
+    Refuses episodes that differ between the two, and a collection that stored an episode
+    (the next would run on another buffer).
     """
     rates: tuple[list[float], list[float]] = ([], [])
+    stored = policy.buffer.steps
     for _ in range(REPEATS):
         batches = []
         for way, collected in enumerate(rates):
@@ -73,6 +74,12 @@ def collection_rates(policy: NN2) -> tuple[float, float]:
                 seconds = time.perf_counter() - started
                 collected.append(sum(len(e.actions) for e in batch) / seconds)
             batches.append(batch)
+            if policy.buffer.steps != stored:
+                raise RuntimeError(
+                    f"a timed collection stored a successful episode ({stored:,} tuples grew "
+                    f"to {policy.buffer.steps:,}), so the next would run on another buffer; "
+                    "measure at larger --sizes"
+                )
         if any(not np.array_equal(a.actions, b.actions) for a, b in zip(*batches, strict=True)):
             raise RuntimeError("the streams ran other episodes than one stream")
     return float(np.median(rates[0])), float(np.median(rates[1]))
@@ -135,7 +142,10 @@ def main() -> None:
         gym_rate = gym_step_rate(20_000)
         for name, guidance, tolerance, ef in settings:
             with guided(policy, guidance, tolerance, ef) as searched:
-                rate, one = collection_rates(policy)
+                try:
+                    rate, one = collection_rates(policy)
+                except RuntimeError as error:
+                    parser.error(str(error))
                 searched[0] = 0
                 found, steps = recall(policy, guidance)
                 share = searched[0] / steps if guidance else 1.0
@@ -154,8 +164,7 @@ def main() -> None:
                 "recall": found,
                 "searched_share": share,
             }
-            rows.append(row)
-            print(json.dumps(row), file=sys.stderr if args.json else sys.stdout, flush=True)
+            show_row(row, rows, args.json)
     if args.json:
         print(json.dumps({"rows": rows}, indent=1))
 

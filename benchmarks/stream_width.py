@@ -24,14 +24,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import sys
 import time
 from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
-from buffers import EPISODE_STEPS, fill, one_stream, whole_numbers
+from buffers import EPISODE_STEPS, fill, one_stream, show_row, whole_numbers
 from nnpolicy import threads
 from nnpolicy.policies import NN2, NNConfig
 from nnpolicy.rollout import streams
@@ -116,8 +115,7 @@ def main() -> None:
                 "steps_s_streams": many,
                 "streams_over_one_stream": many / one,
             }
-            rows.append(row)
-            print(json.dumps(row), file=sys.stderr if args.json else sys.stdout, flush=True)
+            show_row(row, rows, args.json)
     if args.json:
         print(json.dumps({"cores": threads.share(), "rows": rows}, indent=1))
 

@@ -21,13 +21,17 @@ def test_exact_search_is_all_hits_and_loose_successors_are_not():
     assert loose < 1.0 and searched[0] < steps  # some steps skipped the index, some missed
 
 
-@pytest.mark.parametrize("sizes", ["abc", "", "100,x", "10"])
-def test_bad_sizes_are_refused_in_one_line(sizes):
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("--sizes", v) for v in ("abc", "", "100,x", "10")]
+    + [("--settings", v) for v in ("0", "7", "1,x", "")],
+)
+def test_bad_sizes_and_settings_are_refused_in_one_line(option, value):
     script = Path(__file__).parents[1] / "benchmarks" / "started_search.py"
     ran = subprocess.run(
-        [sys.executable, str(script), "--sizes", sizes], capture_output=True, text=True
+        [sys.executable, str(script), option, value], capture_output=True, text=True
     )
-    assert ran.returncode == 2 and "--sizes" in ran.stderr.splitlines()[-1]
+    assert ran.returncode == 2 and option in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr
 
 
@@ -40,11 +44,13 @@ def test_the_streams_and_one_stream_are_timed_on_the_same_episodes(monkeypatch):
     assert in_streams > 0 and in_one > 0
 
 
-@pytest.mark.parametrize("settings", ["0", "7", "1,x", ""])
-def test_bad_settings_are_refused_in_one_line(settings):
+def test_a_collection_that_stores_an_episode_is_refused_in_one_line():
+    # at 1,000 random tuples one of the 100 timed exploring episodes succeeds and is stored
     script = Path(__file__).parents[1] / "benchmarks" / "started_search.py"
     ran = subprocess.run(
-        [sys.executable, str(script), "--settings", settings], capture_output=True, text=True
+        [sys.executable, str(script), "--sizes", "1000", "--settings", "1"],
+        capture_output=True,
+        text=True,
     )
-    assert ran.returncode == 2 and "--settings" in ran.stderr.splitlines()[-1]
+    assert ran.returncode == 2 and "stored a successful episode" in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr
