@@ -56,6 +56,10 @@ SETTINGS: tuple[tuple[str, int, float, int], ...] = (
 REPEATS = 3
 
 
+class BufferGrew(RuntimeError):
+    """A timed collection stored an episode: the buffer is too small for this benchmark."""
+
+
 def collection_rates(policy: NN2) -> tuple[float, float]:
     """Median steps/s of ``REPEATS`` collections of the same 100 exploring episodes, in the
     policy's streams and in one stream (``one_stream``), taken in turns.
@@ -75,7 +79,7 @@ def collection_rates(policy: NN2) -> tuple[float, float]:
                 collected.append(sum(len(e.actions) for e in batch) / seconds)
             batches.append(batch)
             if policy.buffer.steps != stored:
-                raise RuntimeError(
+                raise BufferGrew(
                     f"a timed collection stored a successful episode ({stored:,} tuples grew "
                     f"to {policy.buffer.steps:,}), so the next would run on another buffer; "
                     "measure at larger --sizes"
@@ -144,7 +148,7 @@ def main() -> None:
             with guided(policy, guidance, tolerance, ef) as searched:
                 try:
                     rate, one = collection_rates(policy)
-                except RuntimeError as error:
+                except BufferGrew as error:
                     parser.error(str(error))
                 searched[0] = 0
                 found, steps = recall(policy, guidance)
