@@ -4,7 +4,7 @@ and exactly.
 
 Usage: python benchmarks/search_success.py RUN [RUN ...] [--kinds hnsw,ivf,exact]
        [--guidance K [--guide-tolerance T] [--guide-ef E]] [--episodes N] [--without-own]
-       [--json] [--save FILE]
+       [--exact-from FILE] [--json] [--save FILE]
 
 Each RUN is a run folder (``nnpolicy train`` or ``nnpolicy reproduce``'s) whose checkpoint holds
 a trained policy, one per seed, for example the full reproduction's Half-Cheetah NN-2 runs:
@@ -19,7 +19,12 @@ successor-guided search (``--guidance K --guide-tolerance T --guide-ef E`` of ``
 train``), on the same episodes. ``--without-own`` leaves the policy's own index out (one
 evaluation fewer a run, where only the others are compared). ``--save FILE`` writes each run's
 numbers there as soon as they are measured (to a temporary file first, renamed over FILE, so
-that a run cut off mid-write leaves the previous numbers whole).
+that a run cut off mid-write leaves the previous numbers whole). ``--exact-from FILE`` takes
+exact search's numbers from an earlier ``--json`` or ``--save`` of the same runs on as many
+episodes (exact search is deterministic, and it is the slow one: 85 of the 98 minutes of ten
+Half-Cheetah policies on 600 episodes); the run with the fewest keys is evaluated exactly again
+first, and a success rate or mean return that differs from the file's refuses the file (exact
+search's seconds are then the earlier run's).
 """
 
 from __future__ import annotations
@@ -69,6 +74,52 @@ def evaluate_guided(
         return evaluate_with(policy, None, episodes)
 
 
+def earlier_exact(path: Path, runs: list[Path], episodes: int | None) -> dict[str, dict[str, Any]]:
+    """Exact search's row of each of ``runs`` in ``path`` (an earlier ``--json`` or ``--save``),
+    by run folder; ValueError names what does not fit.
+    """
+    try:
+        rows = json.loads(path.read_text())["runs"]
+        by_run = {str(Path(row["run"]).resolve()): row for row in rows}
+        exact = {run: {"keys": int(row["keys"]), **row["exact"]} for run, row in by_run.items()}
+        numbers = ("success_rate", "return_mean", "episodes")
+        if not all(isinstance(row[key], int | float) for row in exact.values() for key in numbers):
+            raise ValueError(
+                "its exact rows' success_rate, return_mean or episodes is not a number"
+            )
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ValueError(
+            f"{path} is not an earlier --json or --save of this script with exact search "
+            f"({error.__class__.__name__}: {error})"
+        ) from None
+    missing = [str(run) for run in runs if str(run.resolve()) not in exact]
+    if missing:
+        raise ValueError(f"{path} holds no exact search of {', '.join(missing)}")
+    chosen = {str(run): exact[str(run.resolve())] for run in runs}
+    if episodes is not None:
+        other = [run for run, row in chosen.items() if row["episodes"] != episodes]
+        if other:
+            raise ValueError(
+                f"{path} evaluated {', '.join(other)} on other than {episodes} episodes"
+            )
+    return chosen
+
+
+def reused_exact(
+    policy: NNPolicy, run: Path, earlier: dict[str, Any], episodes: int | None
+) -> dict[str, Any]:
+    """``earlier`` (exact search's row of ``run`` from ``--exact-from``) after checking that it
+    was made on this policy's buffer and as many episodes; ValueError says what differs.
+    """
+    asked = episodes or policy.config.eval_episodes
+    if earlier["keys"] != len(policy.index) or earlier["episodes"] != asked:
+        raise ValueError(
+            f"--exact-from measured {run} on {earlier['keys']} keys and {earlier['episodes']} "
+            f"episodes; it now holds {len(policy.index)} keys, evaluated on {asked}"
+        )
+    return {key: value for key, value in earlier.items() if key != "keys"}
+
+
 def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]:
     """Per backend: mean success over runs, its differences from exact and from the run's own
     index (where measured), paired by run (each with a 95% t-interval over runs), and the
@@ -90,6 +141,27 @@ def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]
     return summary
 
 
+def check_earlier(
+    parser: argparse.ArgumentParser, args: argparse.Namespace, earlier: dict[str, dict[str, Any]]
+) -> None:
+    """Evaluate the run of ``earlier`` with the fewest keys exactly again; refuse the file, in
+    one line, where its numbers differ.
+    """
+    run = min(args.runs, key=lambda run: earlier[str(run)]["keys"])
+    policy = NNPolicy.load(run / CHECKPOINT)
+    try:
+        before = reused_exact(policy, run, earlier[str(run)], args.episodes)
+    except ValueError as error:
+        parser.error(str(error))
+    now = evaluate_with(policy, "exact", args.episodes)
+    if (now["success_rate"], now["return_mean"]) != (before["success_rate"], before["return_mean"]):
+        parser.error(
+            f"--exact-from: {run} evaluated exactly again gives success "
+            f"{now['success_rate']} and mean return {now['return_mean']}, the file "
+            f"{before['success_rate']} and {before['return_mean']}: measure exact search again"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
@@ -103,6 +175,9 @@ def main() -> None:
     parser.add_argument(
         "--without-own", action="store_true", help="leave out the policy's own index"
     )
+    parser.add_argument(
+        "--exact-from", type=Path, help="exact search's numbers from an earlier --json or --save"
+    )
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--save", type=Path, help="write each run's numbers here as it ends")
     args = parser.parse_args()
@@ -110,24 +185,38 @@ def main() -> None:
     unknown = [kind for kind in kinds if kind not in INDEX_KINDS]
     if unknown or "exact" not in kinds:
         parser.error(f"--kinds takes {', '.join(INDEX_KINDS)} and must include exact")
+    measured = [kind for kind in kinds if kind != "exact" or args.exact_from is None]
     check_guidance(parser, args)
     if args.episodes is not None and args.episodes < 1:
         parser.error("--episodes takes a number of at least 1 (or leave it out: the config's)")
     missing = [str(run) for run in args.runs if not (run / CHECKPOINT).exists()]
     if missing:
         parser.error(f"no checkpoint ({CHECKPOINT}) in {', '.join(missing)}: give run folders")
+    earlier: dict[str, dict[str, Any]] = {}
+    if args.exact_from is not None:
+        try:
+            earlier = earlier_exact(args.exact_from, args.runs, args.episodes)
+        except ValueError as error:
+            parser.error(str(error))
     with threads.running():
+        if earlier:
+            check_earlier(parser, args, earlier)
         per_run: list[dict[str, Any]] = []
         for run in args.runs:
             policy = NNPolicy.load(run / CHECKPOINT)
             row: dict[str, Any] = {"run": str(run), "keys": len(policy.index)}
+            if earlier:
+                try:
+                    row["exact"] = reused_exact(policy, run, earlier[str(run)], args.episodes)
+                except ValueError as error:
+                    parser.error(str(error))
             if not args.without_own:
                 row["own"] = evaluate_with(policy, None, args.episodes)
             if args.guidance:
                 row["guided"] = evaluate_guided(
                     policy, args.guidance, args.guide_tolerance, args.guide_ef, args.episodes
                 )
-            for kind in kinds:
+            for kind in measured:
                 row[kind] = evaluate_with(policy, kind, args.episodes)
             per_run.append(row)
             if args.save is not None:
@@ -136,6 +225,8 @@ def main() -> None:
     out: dict[str, Any] = {"runs": per_run, "summary": summary}
     if args.episodes:
         out["episodes"] = args.episodes
+    if args.exact_from is not None:
+        out["exact_from"] = str(args.exact_from)
     if args.guidance:
         guidance: dict[str, float] = {"k": args.guidance, "tolerance": args.guide_tolerance}
         if args.guide_ef:

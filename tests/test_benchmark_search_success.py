@@ -84,3 +84,75 @@ def test_a_folder_without_a_checkpoint_is_named(tmp_path):
     ran = run(tmp_path / "nowhere")
     assert ran.returncode == 2 and "nowhere" in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr
+
+
+@pytest.fixture(scope="module")
+def measured(tmp_path_factory):
+    """One small saved policy and exact search's numbers on it, as ``--save`` wrote them."""
+    folder = tmp_path_factory.mktemp("run")
+    config = NNConfig(seed=2, train_episodes=30, eval_episodes=3, engine=Engine(index="hnsw"))
+    NN2("nnpolicy/SparseReacher-v0", config).learn(1).save(folder / CHECKPOINT)
+    saved = folder.parent / f"{folder.name}-exact.json"
+    ran = run(folder, "--kinds", "exact", "--without-own", "--episodes", "5", "--save", saved)
+    assert ran.returncode == 0, ran.stderr
+    return folder, saved
+
+
+def test_exact_search_is_taken_from_an_earlier_file_once_checked(measured):
+    folder, saved = measured
+    ran = run(
+        folder,
+        "--kinds",
+        "exact",
+        "--guidance",
+        "4",
+        "--without-own",
+        "--episodes",
+        "5",
+        "--exact-from",
+        saved,
+        "--json",
+    )
+    assert ran.returncode == 0, ran.stderr
+    out = json.loads(ran.stdout)
+    assert out["exact_from"] == str(saved)
+    assert out["runs"][0]["exact"] == json.loads(saved.read_text())["runs"][0]["exact"]
+    assert out["runs"][0]["guided"]["episodes"] == 5
+
+
+def rewrite(saved, tmp_path, change):
+    numbers = json.loads(saved.read_text())
+    change(numbers["runs"][0])
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps(numbers))
+    return other
+
+
+@pytest.mark.parametrize(
+    ("change", "episodes", "named"),
+    [
+        (lambda row: row["exact"].update(success_rate=0.123), "5", "evaluated exactly again"),
+        (lambda row: row.update(keys=row["keys"] + 1), "5", "keys"),
+        (lambda row: row.update(run="/elsewhere"), "5", "holds no exact search"),
+        (lambda row: row["exact"].update(episodes="5"), "5", "not a number"),
+        (lambda row: None, "6", "other than 6 episodes"),
+    ],
+)
+def test_an_earlier_file_that_does_not_fit_is_refused_in_one_line(
+    measured, tmp_path, change, episodes, named
+):
+    folder, saved = measured
+    other = rewrite(saved, tmp_path, change)
+    ran = run(
+        folder, "--kinds", "exact", "--guidance", "4", "--episodes", episodes, "--exact-from", other
+    )
+    assert ran.returncode == 2 and named in ran.stderr.splitlines()[-1], ran.stderr
+    assert "Traceback" not in ran.stderr
+
+
+def test_an_earlier_file_that_is_not_json_is_refused_in_one_line(measured, tmp_path):
+    folder, _ = measured
+    (tmp_path / "bad.json").write_text("{not json")
+    ran = run(folder, "--exact-from", tmp_path / "bad.json")
+    assert ran.returncode == 2 and "bad.json is not an earlier" in ran.stderr.splitlines()[-1]
+    assert "Traceback" not in ran.stderr
