@@ -12,6 +12,10 @@ with real random-action episodes of 200 steps, and at each size (1e3, 1e4, ... u
   resident_mib       resident memory of the buffer and index (the process's growth since the
                      empty policy, after freed pages are returned)
   bytes_per_tuple    the same, per stored tuple
+  stored_while_timed tuples that the row's timed collections stored (exploring episodes that
+                     succeeded; 0 unless the buffer is small, where the first collection can
+                     store one and those after it run on the larger buffer, which ``tuples``,
+                     counted after them, gives)
   index              the index backend at that size (--index auto: exact below 10,000 keys,
                      the inverted file above, retrained as the buffer grows, the graph once
                      a build's recall is below 0.99; auto-ivf: never the graph)
@@ -76,6 +80,7 @@ def main() -> None:
         iteration = fill(policy, size, iteration)
         fill_s = time.perf_counter() - started
         memory = resident_bytes() - baseline
+        before = policy.buffer.steps
         collect, _ = collection_rate(policy, 0, 0.0, 0)
         queries = acting_histories(policy, episodes=1)[:100]
         policy.search(queries)  # warm up
@@ -98,6 +103,7 @@ def main() -> None:
                 policy, args.guidance, args.guide_tolerance, args.guide_ef
             )
             rows[-1].update(guided_collect_steps_s=rate, guided_searched_share=share)
+        rows[-1].update(tuples=policy.buffer.steps, stored_while_timed=policy.buffer.steps - before)
         print(json.dumps(rows[-1]), file=sys.stderr, flush=True)  # a long run's partial result
         size *= 10
     result: dict[str, Any] = {"index": args.index, "rows": rows}
@@ -121,6 +127,11 @@ def main() -> None:
                 f"  guided {r['guided_collect_steps_s']:,.0f} steps/s, "
                 f"{r['guided_searched_share']:.0%} searched"
                 if args.guidance
+                else ""
+            )
+            + (
+                f"  ({r['stored_while_timed']:,} stored while timed)"
+                if r["stored_while_timed"]
                 else ""
             )
         )

@@ -1,5 +1,7 @@
-"""``benchmarks/scaling.py`` refuses a guidance setting it cannot measure, in one line."""
+"""``benchmarks/scaling.py``: a row says how much its timed collections stored, and a guidance
+setting it cannot measure is refused in one line."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -22,3 +24,16 @@ def test_bad_arguments_are_refused_in_one_line(args, named):
     ran = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
     assert ran.returncode == 2 and named in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr
+
+
+def test_a_row_counts_what_its_timed_collections_stored():
+    ran = subprocess.run(
+        [sys.executable, str(SCRIPT), "--max-tuples", "1000", "--guidance", "4", "--json"],
+        capture_output=True,
+        text=True,
+    )
+    assert ran.returncode == 0, ran.stderr
+    (row,) = json.loads(ran.stdout)["rows"]
+    # the buffer is filled with whole 200-step episodes to 1,000 tuples before the collections
+    assert row["tuples"] - row["stored_while_timed"] == 1_000
+    assert row["stored_while_timed"] % 200 == 0
