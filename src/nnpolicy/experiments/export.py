@@ -15,7 +15,13 @@ from pathlib import Path
 from typing import TypeVar
 
 from nnpolicy.errors import NNPolicyError
-from nnpolicy.experiments.run_folder import METRICS_JSONL, read_metrics, write_metrics
+from nnpolicy.experiments.run_folder import (
+    CHECKPOINT,
+    METRICS_CSV,
+    METRICS_JSONL,
+    read_metrics,
+    write_metrics,
+)
 from nnpolicy.files import locked
 
 T = TypeVar("T")
@@ -65,15 +71,27 @@ def export_folder(
 
     ``runs`` are the run folders (relative to ``source``) whose ``files.run_files`` are copied.
     ``target`` must be another folder than ``source`` (``what`` names the source in the
-    refusal); ``check`` refuses whatever else the kind refuses before anything is written.
+    refusal) and hold no checkpoint (an export, not a run's own folder); ``check`` refuses
+    whatever else the kind refuses before anything is written. An earlier export in ``target``
+    is replaced: a file that ``files`` names there but ``source`` no longer has is removed, so
+    that the report is computed from this export alone; other files are left alone.
     """
     if target.resolve() == source.resolve():
         raise NNPolicyError(f"--export must name another folder than {what}")
     if check is not None:
         check()
+    held = next(target.rglob(CHECKPOINT), None) if target.is_dir() else None
+    if held is not None:
+        raise NNPolicyError(
+            f"--export {target} holds a checkpoint ({held}): it is a run's own folder, not an "
+            "export; name a new folder or an earlier export"
+        )
     target.mkdir(parents=True, exist_ok=True)
     with locked(target):
         for pattern in files.files:
+            for stale in sorted(target.glob(pattern)):
+                if stale.is_file() and not (source / stale.relative_to(target)).is_file():
+                    stale.unlink()
             for path in sorted(source.glob(pattern)):
                 if path.is_file():
                     copy = target / path.relative_to(source)
@@ -87,15 +105,27 @@ def export_folder(
 
 
 def _copy_run(source: Path, copy: Path, files: PlainFiles) -> None:
+    written = _copy_run_files(source, copy, files)
+    for name in {*files.run_files, METRICS_JSONL, METRICS_CSV} - written:
+        # an earlier export's, for a run that no longer has it
+        (copy / name).unlink(missing_ok=True)
+
+
+def _copy_run_files(source: Path, copy: Path, files: PlainFiles) -> set[str]:
+    """Copy what ``files`` names of one run folder; the names written."""
     if files.run_needs is not None and not (source / files.run_needs).is_file():
-        return
+        return set()
     if files.every_run:
         copy.mkdir(parents=True, exist_ok=True)
+    written = set()
     for name in files.run_files:
         if name != METRICS_JSONL and (source / name).is_file():
             copy.mkdir(parents=True, exist_ok=True)
             shutil.copy2(source / name, copy / name)
+            written.add(name)
     if files.run_needs is not None or (source / METRICS_JSONL).is_file():
         # only the rows the checkpoint vouches for: the copy has no checkpoint
         copy.mkdir(parents=True, exist_ok=True)
         write_metrics(copy, read_metrics(source))
+        written |= {METRICS_JSONL, METRICS_CSV}
+    return written
