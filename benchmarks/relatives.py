@@ -23,6 +23,11 @@ step (a batch of 100 a step), are the workload every design answers:
   ours-hnsw-begun      the graph's search begun at the successors at every step (``--guidance
                        8 --guide-tolerance -1 --guide-ef 16``: no step is left to the
                        successors alone; an episode's first step searches from the top)
+  ours-hnsw-taken-or-begun
+                       the successors taken within 10% below the previous step's distance,
+                       the other steps' search begun at them with 24 candidates (``--guidance 8
+                       --guide-tolerance -0.1 --guide-ef 24``: the fastest setting measured at
+                       recall 0.99 at a million tuples, ``started_search.py``)
 
 For each: microseconds of search per step (a batch's time over its 100 queries, over as many
 steps as fit in --seconds, at least 2), microseconds of insertion per stored tuple (adding
@@ -59,8 +64,15 @@ INSERTED = 1000
 """Keys whose insertion is timed (the last ones of the buffer)."""
 GUIDANCE, TOLERANCE = 8, 0.1
 BEGUN_TOLERANCE, BEGUN_EF = -1.0, 16
+TAKEN_TOLERANCE, TAKEN_EF = -0.1, 24
 RELATIVES = ("kd-tree-per-episode", "brute-force")
-OURS = ("ours-default", "ours-hnsw", "ours-hnsw-guided", "ours-hnsw-begun")
+OURS = (
+    "ours-default",
+    "ours-hnsw",
+    "ours-hnsw-guided",
+    "ours-hnsw-begun",
+    "ours-hnsw-taken-or-begun",
+)
 
 Answer = Callable[[np.ndarray], np.ndarray]
 
@@ -174,6 +186,7 @@ def measure(policy: NN2, seconds: float) -> dict[str, Any]:
         for name, tolerance, ef in (
             ("ours-hnsw-guided", TOLERANCE, 0),
             ("ours-hnsw-begun", BEGUN_TOLERANCE, BEGUN_EF),
+            ("ours-hnsw-taken-or-begun", TAKEN_TOLERANCE, TAKEN_EF),
         ):
             with guided(policy, GUIDANCE, tolerance, ef) as searched:
                 record(name, _stepping(policy), designs["ours-hnsw"]["insert_us_per_tuple"])
@@ -242,7 +255,7 @@ def main() -> None:
         for name, d in row["designs"].items():
             ratio = d.get("ratio_over_best_relative")
             print(
-                f"  {name:22s} search {d['search_us_per_step']:10.1f} us  insert "
+                f"  {name:24s} search {d['search_us_per_step']:10.1f} us  insert "
                 f"{d['insert_us_per_tuple']:9.1f} us  recall {d['recall']:.4f}"
                 + ("" if ratio is None else f"  best relative / ours {ratio:8.1f}")
             )

@@ -27,11 +27,14 @@ def test_each_design_is_measured_on_a_small_buffer():
         "ours-hnsw",
         "ours-hnsw-guided",
         "ours-hnsw-begun",
+        "ours-hnsw-taken-or-begun",
     }
     assert designs["brute-force"]["recall"] == 1.0
     begun = designs["ours-hnsw-begun"]
     assert begun["searched_share"] == pytest.approx(1.0, abs=0.02)  # tolerance -1: all search
     assert begun["recall"] >= 0.95 and begun["ratio_over_best_relative"] > 0
+    taken = designs["ours-hnsw-taken-or-begun"]
+    assert 0 < taken["searched_share"] < 1  # some steps are the successors' alone
 
 
 @pytest.mark.parametrize(
