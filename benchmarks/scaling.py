@@ -167,8 +167,10 @@ def step_time_ratio(rows: list[dict[str, Any]], rate: str) -> float | None:
 
 
 def guided_label(guidance: int, tolerance: float, ef: int) -> str:
-    """The plot's name for the guided curve: which of the two guided searches it measured."""
-    if ef and tolerance < 0:
+    """The plot's name for the guided curve: the search begun at the successors at every step
+    (T -1), or successor-guided search at T (its searches begun there with E).
+    """
+    if ef and tolerance <= -1:
         return f"begun at the successors (K {guidance}, E {ef})"
     return f"successor-guided (K {guidance}, T {tolerance:g}" + (f", E {ef})" if ef else ")")
 

@@ -9,6 +9,8 @@ from pathlib import Path
 import pytest
 
 SCRIPT = Path(__file__).parents[1] / "benchmarks" / "scaling.py"
+sys.path.insert(0, str(SCRIPT.parent))
+from scaling import guided_label  # noqa: E402
 
 
 @pytest.mark.parametrize(
@@ -37,3 +39,9 @@ def test_a_row_counts_what_its_timed_collections_stored():
     # the buffer is filled with whole 200-step episodes to 1,000 tuples before the collections
     assert row["tuples"] - row["stored_while_timed"] == 1_000
     assert row["stored_while_timed"] % 200 == 0
+
+
+def test_the_plot_names_the_guided_search_it_measured():
+    assert guided_label(8, -1.0, 16) == "begun at the successors (K 8, E 16)"
+    assert guided_label(8, -0.1, 24) == "successor-guided (K 8, T -0.1, E 24)"
+    assert guided_label(8, 0.1, 0) == "successor-guided (K 8, T 0.1)"
