@@ -12,7 +12,8 @@ step (a batch of 100 a step), are the workload every design answers:
                        rebuilds scikit-learn's (scipy's cKDTree here, queried with both
                        cores); its rebuild is paid once a 1,000-step episode (the task's
                        horizon), so per step it costs a thousandth of a build
-  brute-force          exact search by brute force with faiss (IndexFlatL2), as MFEC and NEC do
+  brute-force          exact search by brute force with faiss (IndexFlatL2), as MFEC and NEC do,
+                       on every core
   ours-default         the index --index names (default ``auto``: exact below 10,000 keys,
                        the inverted file above, the graph once its recall is below 0.99;
                        ``auto-ivf`` keeps the inverted file), as the policy grew it
@@ -52,6 +53,7 @@ from scipy.spatial import cKDTree
 
 from buffers import EPISODE_STEPS as EPISODE_STEPS_FILLED
 from buffers import cheetah_nn2, fill, guided, random_episodes, whole_numbers
+from nnpolicy import threads
 from nnpolicy.index import INDEX_KINDS, HNSWIndex
 from nnpolicy.policies import NN2, guided_search, state_histories
 from nnpolicy.rollout.episodes import EVALUATE
@@ -161,6 +163,9 @@ def measure(policy: NN2, seconds: float) -> dict[str, Any]:
     )
     flat = faiss.IndexFlatL2(keys.shape[1])
     flat.add(keys.astype(np.float32))
+    # every core, as the KD-tree: the graph's insertion leaves faiss on one thread, on which
+    # its brute force of 100 queries among a million keys is about ten times as slow
+    threads.apply(threads.cores())
     record(
         "brute-force",
         lambda q: flat.search(q.astype(np.float32), 1)[1][:, 0],
