@@ -26,7 +26,10 @@ class FaissIndex:
 
     @property
     def answers_alone(self) -> bool:
-        """False: faiss computes a batch's distances in BLAS above 20 queries."""
+        """False: on more than one thread faiss splits a batch's work between its threads, and
+        the distances round differently with the batch and the thread count (docs/speed.md,
+        "Exact search on one thread").
+        """
         return False
 
     def scanned_fraction(self) -> float:
