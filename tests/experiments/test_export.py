@@ -2,6 +2,7 @@
 run's own folder (one holding a checkpoint) is refused as a target."""
 
 import json
+import shutil
 
 import pytest
 
@@ -60,6 +61,22 @@ def test_an_earlier_export_leaves_nothing_the_source_no_longer_has(tmp_path):
     assert json.loads((target / "runs" / "b" / "metrics.jsonl").read_text()) == ROW
     assert (target / "runs" / "b" / "metrics.csv").is_file()
     assert (target / "notes.md").read_text() == "mine"  # not the export's: left alone
+
+
+def test_a_run_the_source_lacks_keeps_the_earlier_exports_copy(tmp_path):
+    source, target = tmp_path / "sweep", tmp_path / "copy"
+    run_folder(source / "runs" / "a")
+    run_folder(source / "runs" / "b", "sticky.json")
+    export(source, target)
+    # a sweep of run a alone: run b's folder is not there
+    shutil.rmtree(source / "runs" / "b")
+    export(source, target)
+    assert sorted(path.name for path in (target / "runs" / "b").iterdir()) == [
+        "config.json",
+        "metrics.csv",
+        "metrics.jsonl",
+        "sticky.json",
+    ]
 
 
 def test_a_run_folder_with_a_checkpoint_is_refused_as_a_target(tmp_path):

@@ -73,8 +73,10 @@ def export_folder(
     ``target`` must be another folder than ``source`` (``what`` names the source in the
     refusal) and hold no checkpoint (an export, not a run's own folder); ``check`` refuses
     whatever else the kind refuses before anything is written. An earlier export in ``target``
-    is replaced: a file that ``files`` names there but ``source`` no longer has is removed, so
-    that the report is computed from this export alone; other files are left alone.
+    is brought up to date: a file that ``files`` names at its top, or in a run folder that
+    ``source`` has, is removed where ``source`` no longer has it (a run started again, a frame
+    strip not filmed). A run folder that ``source`` lacks is left as the earlier export holds
+    it, so that a sweep of a few runs merges into it; other files are left alone.
     """
     if target.resolve() == source.resolve():
         raise NNPolicyError(f"--export must name another folder than {what}")
@@ -83,8 +85,8 @@ def export_folder(
     held = next(target.rglob(CHECKPOINT), None) if target.is_dir() else None
     if held is not None:
         raise NNPolicyError(
-            f"--export {target} holds a checkpoint ({held}): it is a run's own folder, not an "
-            "export; name a new folder or an earlier export"
+            f"--export {target} holds a checkpoint ({held}), so it is not an export; name a new "
+            "folder or an earlier export"
         )
     target.mkdir(parents=True, exist_ok=True)
     with locked(target):
@@ -105,6 +107,8 @@ def export_folder(
 
 
 def _copy_run(source: Path, copy: Path, files: PlainFiles) -> None:
+    if not source.is_dir():
+        return  # not in this sweep's folder: the earlier export's copy stands
     written = _copy_run_files(source, copy, files)
     for name in {*files.run_files, METRICS_JSONL, METRICS_CSV} - written:
         # an earlier export's, for a run that no longer has it
