@@ -21,19 +21,28 @@ evaluation fewer a run, where only the others are compared). ``--save FILE`` wri
 numbers there as soon as they are measured (to a temporary file first, renamed over FILE, so
 that a run cut off mid-write leaves the previous numbers whole). ``--exact-from FILE`` takes
 exact search's numbers from an earlier ``--json`` or ``--save`` of the same runs on as many
-episodes (exact search is deterministic, and it is the slow one: 85 of the 98 minutes of ten
-Half-Cheetah policies on 600 episodes); the run with the fewest keys is evaluated exactly again
-first, and a success rate or mean return that differs from the file's refuses the file (exact
-search's seconds are then the earlier run's).
+episodes, rather than measuring them again (exact search is the slow one: 85 of the 98 minutes
+of ten Half-Cheetah policies on 600 episodes, ``docs/results/speed/begun_success_600.json``).
+Before anything is evaluated, every run must hold as many keys as the file says and, where the
+file records it (``keys_sha256``, written since it was added), the same keys; rows without it
+are trusted on their key count. Then the run with the fewest keys is evaluated exactly again,
+and a success rate or mean return that differs from the file's refuses the file: exact search
+gives the same answers again on the same keys and episodes, but its distances differ in the
+last bits between one thread and two (docs/speed.md, "Exact search on one thread"), so a file
+made on another thread count may not be reproduced. The summary's exact seconds are then the
+earlier run's.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 import nnpolicy  # noqa: F401  registers the tasks
 from buffers import add_guidance_options, check_guidance, guided
@@ -74,6 +83,15 @@ def evaluate_guided(
         return evaluate_with(policy, None, episodes)
 
 
+def keys_sha256(policy: NNPolicy) -> str:
+    """A digest of the keys ``policy``'s index holds, to recognise its buffer by."""
+    return hashlib.sha256(np.ascontiguousarray(policy.index_keys(0)).tobytes()).hexdigest()
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
 def earlier_exact(path: Path, runs: list[Path], episodes: int | None) -> dict[str, dict[str, Any]]:
     """Exact search's row of each of ``runs`` in ``path`` (an earlier ``--json`` or ``--save``),
     by run folder; ValueError names what does not fit.
@@ -81,12 +99,15 @@ def earlier_exact(path: Path, runs: list[Path], episodes: int | None) -> dict[st
     try:
         rows = json.loads(path.read_text())["runs"]
         by_run = {str(Path(row["run"]).resolve()): row for row in rows}
-        exact = {run: {"keys": int(row["keys"]), **row["exact"]} for run, row in by_run.items()}
-        numbers = ("success_rate", "return_mean", "episodes")
-        if not all(isinstance(row[key], int | float) for row in exact.values() for key in numbers):
-            raise ValueError(
-                "its exact rows' success_rate, return_mean or episodes is not a number"
-            )
+        if len(by_run) != len(rows):
+            raise ValueError("it holds a run twice")
+        exact = {
+            run: {"keys": row["keys"], "keys_sha256": row.get("keys_sha256"), **row["exact"]}
+            for run, row in by_run.items()
+        }
+        numbers = ("success_rate", "return_mean", "episodes", "keys")
+        if not all(_is_number(row[key]) for row in exact.values() for key in numbers):
+            raise ValueError("a row's keys, success_rate, return_mean or episodes is not a number")
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise ValueError(
             f"{path} is not an earlier --json or --save of this script with exact search "
@@ -94,7 +115,10 @@ def earlier_exact(path: Path, runs: list[Path], episodes: int | None) -> dict[st
         ) from None
     missing = [str(run) for run in runs if str(run.resolve()) not in exact]
     if missing:
-        raise ValueError(f"{path} holds no exact search of {', '.join(missing)}")
+        raise ValueError(
+            f"{path} holds no exact search of {', '.join(missing)} (run folders are matched by "
+            "their full path)"
+        )
     chosen = {str(run): exact[str(run.resolve())] for run in runs}
     if episodes is not None:
         other = [run for run, row in chosen.items() if row["episodes"] != episodes]
@@ -115,9 +139,15 @@ def reused_exact(
     if earlier["keys"] != len(policy.index) or earlier["episodes"] != asked:
         raise ValueError(
             f"--exact-from measured {run} on {earlier['keys']} keys and {earlier['episodes']} "
-            f"episodes; it now holds {len(policy.index)} keys, evaluated on {asked}"
+            f"episodes; it now holds {len(policy.index)} keys, evaluated on {asked}: measure "
+            "exact search again"
         )
-    return {key: value for key, value in earlier.items() if key != "keys"}
+    if earlier["keys_sha256"] is not None and earlier["keys_sha256"] != keys_sha256(policy):
+        raise ValueError(
+            f"--exact-from measured {run} on other keys than it holds now (keys_sha256 differs): "
+            "measure exact search again"
+        )
+    return {key: value for key, value in earlier.items() if key not in ("keys", "keys_sha256")}
 
 
 def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]:
@@ -143,23 +173,26 @@ def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]
 
 def check_earlier(
     parser: argparse.ArgumentParser, args: argparse.Namespace, earlier: dict[str, dict[str, Any]]
-) -> None:
-    """Evaluate the run of ``earlier`` with the fewest keys exactly again; refuse the file, in
-    one line, where its numbers differ.
+) -> dict[str, Any]:
+    """Check every run against ``earlier`` (``reused_exact``), then evaluate the run with the
+    fewest keys exactly again; refuse the file, in one line, where anything differs. Returns
+    what that evaluation measured.
     """
+    for run in args.runs:
+        try:
+            reused_exact(NNPolicy.load(run / CHECKPOINT), run, earlier[str(run)], args.episodes)
+        except ValueError as error:
+            parser.error(str(error))
     run = min(args.runs, key=lambda run: earlier[str(run)]["keys"])
-    policy = NNPolicy.load(run / CHECKPOINT)
-    try:
-        before = reused_exact(policy, run, earlier[str(run)], args.episodes)
-    except ValueError as error:
-        parser.error(str(error))
-    now = evaluate_with(policy, "exact", args.episodes)
+    before = earlier[str(run)]
+    now = evaluate_with(NNPolicy.load(run / CHECKPOINT), "exact", args.episodes)
     if (now["success_rate"], now["return_mean"]) != (before["success_rate"], before["return_mean"]):
         parser.error(
             f"--exact-from: {run} evaluated exactly again gives success "
             f"{now['success_rate']} and mean return {now['return_mean']}, the file "
             f"{before['success_rate']} and {before['return_mean']}: measure exact search again"
         )
+    return {"run": str(run), **now}
 
 
 def main() -> None:
@@ -193,18 +226,25 @@ def main() -> None:
     if missing:
         parser.error(f"no checkpoint ({CHECKPOINT}) in {', '.join(missing)}: give run folders")
     earlier: dict[str, dict[str, Any]] = {}
+    checked: dict[str, Any] = {}
     if args.exact_from is not None:
+        if args.save is not None and args.save.resolve() == args.exact_from.resolve():
+            parser.error("--save would write over the file --exact-from reads: name another")
         try:
             earlier = earlier_exact(args.exact_from, args.runs, args.episodes)
         except ValueError as error:
             parser.error(str(error))
     with threads.running():
         if earlier:
-            check_earlier(parser, args, earlier)
+            checked = check_earlier(parser, args, earlier)
         per_run: list[dict[str, Any]] = []
         for run in args.runs:
             policy = NNPolicy.load(run / CHECKPOINT)
-            row: dict[str, Any] = {"run": str(run), "keys": len(policy.index)}
+            row: dict[str, Any] = {
+                "run": str(run),
+                "keys": len(policy.index),
+                "keys_sha256": keys_sha256(policy),
+            }
             if earlier:
                 try:
                     row["exact"] = reused_exact(policy, run, earlier[str(run)], args.episodes)
@@ -226,7 +266,7 @@ def main() -> None:
     if args.episodes:
         out["episodes"] = args.episodes
     if args.exact_from is not None:
-        out["exact_from"] = str(args.exact_from)
+        out.update(exact_from=str(args.exact_from), exact_checked=checked)
     if args.guidance:
         guidance: dict[str, float] = {"k": args.guidance, "tolerance": args.guide_tolerance}
         if args.guide_ef:

@@ -60,7 +60,7 @@ def test_without_own_only_the_others_are_evaluated_and_each_run_is_saved(tmp_pat
     assert ran.returncode == 0, ran.stderr
     assert "own" not in ran.stdout and "guided" in ran.stdout
     row = json.loads(saved.read_text())["runs"][0]
-    assert set(row) == {"run", "keys", "guided", "exact"}
+    assert set(row) == {"run", "keys", "keys_sha256", "guided", "exact"}
     assert [path.name for path in tmp_path.iterdir() if "partial" in path.name] == []
 
 
@@ -88,20 +88,25 @@ def test_a_folder_without_a_checkpoint_is_named(tmp_path):
 
 @pytest.fixture(scope="module")
 def measured(tmp_path_factory):
-    """One small saved policy and exact search's numbers on it, as ``--save`` wrote them."""
-    folder = tmp_path_factory.mktemp("run")
-    config = NNConfig(seed=2, train_episodes=30, eval_episodes=3, engine=Engine(index="hnsw"))
-    NN2("nnpolicy/SparseReacher-v0", config).learn(1).save(folder / CHECKPOINT)
-    saved = folder.parent / f"{folder.name}-exact.json"
-    ran = run(folder, "--kinds", "exact", "--without-own", "--episodes", "5", "--save", saved)
+    """Two small saved policies and exact search's numbers on them, as ``--save`` wrote them."""
+    folders = []
+    for seed in (2, 3):
+        folder = tmp_path_factory.mktemp(f"run{seed}")
+        config = NNConfig(
+            seed=seed, train_episodes=30, eval_episodes=3, engine=Engine(index="hnsw")
+        )
+        NN2("nnpolicy/SparseReacher-v0", config).learn(1).save(folder / CHECKPOINT)
+        folders.append(folder)
+    saved = folders[0].parent / "exact.json"
+    ran = run(*folders, "--kinds", "exact", "--without-own", "--episodes", "5", "--save", saved)
     assert ran.returncode == 0, ran.stderr
-    return folder, saved
+    return folders, saved
 
 
 def test_exact_search_is_taken_from_an_earlier_file_once_checked(measured):
-    folder, saved = measured
+    folders, saved = measured
     ran = run(
-        folder,
+        *folders,
         "--kinds",
         "exact",
         "--guidance",
@@ -115,14 +120,19 @@ def test_exact_search_is_taken_from_an_earlier_file_once_checked(measured):
     )
     assert ran.returncode == 0, ran.stderr
     out = json.loads(ran.stdout)
+    earlier = json.loads(saved.read_text())["runs"]
     assert out["exact_from"] == str(saved)
-    assert out["runs"][0]["exact"] == json.loads(saved.read_text())["runs"][0]["exact"]
-    assert out["runs"][0]["guided"]["episodes"] == 5
+    assert [row["exact"] for row in out["runs"]] == [row["exact"] for row in earlier]
+    assert [row["keys_sha256"] for row in out["runs"]] == [row["keys_sha256"] for row in earlier]
+    smallest = min(earlier, key=lambda row: row["keys"])
+    assert out["exact_checked"]["run"] == smallest["run"]
+    assert out["exact_checked"]["success_rate"] == smallest["exact"]["success_rate"]
+    assert all(row["guided"]["episodes"] == 5 for row in out["runs"])
 
 
-def rewrite(saved, tmp_path, change):
+def rewrite(saved, tmp_path, change, which=0):
     numbers = json.loads(saved.read_text())
-    change(numbers["runs"][0])
+    change(numbers["runs"][which])
     other = tmp_path / "other.json"
     other.write_text(json.dumps(numbers))
     return other
@@ -135,24 +145,50 @@ def rewrite(saved, tmp_path, change):
         (lambda row: row.update(keys=row["keys"] + 1), "5", "keys"),
         (lambda row: row.update(run="/elsewhere"), "5", "holds no exact search"),
         (lambda row: row["exact"].update(episodes="5"), "5", "not a number"),
+        (lambda row: row.update(keys=True), "5", "not a number"),
         (lambda row: None, "6", "other than 6 episodes"),
     ],
 )
 def test_an_earlier_file_that_does_not_fit_is_refused_in_one_line(
     measured, tmp_path, change, episodes, named
 ):
-    folder, saved = measured
+    folders, saved = measured
     other = rewrite(saved, tmp_path, change)
     ran = run(
-        folder, "--kinds", "exact", "--guidance", "4", "--episodes", episodes, "--exact-from", other
+        folders[0],
+        "--kinds",
+        "exact",
+        "--guidance",
+        "4",
+        "--episodes",
+        episodes,
+        "--exact-from",
+        other,
     )
     assert ran.returncode == 2 and named in ran.stderr.splitlines()[-1], ran.stderr
     assert "Traceback" not in ran.stderr
 
 
+def test_other_keys_in_a_run_that_is_not_evaluated_again_are_refused(measured, tmp_path):
+    folders, saved = measured
+    rows = json.loads(saved.read_text())["runs"]
+    checked = min(range(2), key=lambda i: rows[i]["keys"])
+    other = rewrite(saved, tmp_path, lambda row: row.update(keys_sha256="0" * 64), 1 - checked)
+    ran = run(*folders, "--kinds", "exact", "--episodes", "5", "--exact-from", other)
+    assert ran.returncode == 2 and "keys_sha256" in ran.stderr.splitlines()[-1], ran.stderr
+
+
+def test_saving_over_the_file_read_is_refused(measured):
+    folders, saved = measured
+    before = saved.read_text()
+    ran = run(folders[0], "--episodes", "5", "--exact-from", saved, "--save", saved)
+    assert ran.returncode == 2 and "--save" in ran.stderr.splitlines()[-1]
+    assert saved.read_text() == before
+
+
 def test_an_earlier_file_that_is_not_json_is_refused_in_one_line(measured, tmp_path):
-    folder, _ = measured
+    folders, _ = measured
     (tmp_path / "bad.json").write_text("{not json")
-    ran = run(folder, "--exact-from", tmp_path / "bad.json")
+    ran = run(folders[0], "--exact-from", tmp_path / "bad.json")
     assert ran.returncode == 2 and "bad.json is not an earlier" in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr
