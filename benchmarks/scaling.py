@@ -93,7 +93,7 @@ def main() -> None:
                 "collect_steps_s": collect,
                 "query_ms_batch100": 200 * (time.perf_counter() - started),
                 "resident_mib": memory / 2**20,
-                "bytes_per_tuple": memory / policy.buffer.steps,
+                "bytes_per_tuple": memory / before,
                 "index": policy.index.describe(),
                 "fill_s": fill_s,
             }

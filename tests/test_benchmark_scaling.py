@@ -38,7 +38,7 @@ def test_a_row_counts_what_its_timed_collections_stored():
     (row,) = json.loads(ran.stdout)["rows"]
     # the buffer is filled with whole 200-step episodes to 1,000 tuples before the collections
     assert row["tuples"] - row["stored_while_timed"] == 1_000
-    assert row["stored_while_timed"] % 200 == 0
+    assert row["stored_while_timed"] == 200  # one exploring episode succeeds, as in every run
 
 
 def test_the_plot_names_the_guided_search_it_measured():

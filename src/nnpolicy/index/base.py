@@ -17,8 +17,9 @@ class NeighbourIndex(Protocol):
     def answers_alone(self) -> bool:
         """Whether a query's answer is the same whatever other queries share its batch.
 
-        True for the graph (each query walks it on its own); False for the indexes that compute
-        a large batch's distances in BLAS, whose rounding depends on the batch.
+        True for the graph (each query walks it on its own); False for faiss's flat and
+        inverted-file indexes, whose distances for a batch may round differently from one
+        query's.
         """
         ...
 

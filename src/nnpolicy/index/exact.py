@@ -26,9 +26,8 @@ class FaissIndex:
 
     @property
     def answers_alone(self) -> bool:
-        """False: on more than one thread faiss splits a batch's work between its threads, and
-        the distances round differently with the batch and the thread count (docs/speed.md,
-        "Exact search on one thread").
+        """False: faiss's exact distances round differently with the threads a search runs on
+        (docs/speed.md, "Exact search on one thread"), and those follow the batch's size.
         """
         return False
 
@@ -76,7 +75,7 @@ class FaissIndex:
 
 
 class FlatIndex(FaissIndex):
-    """Exact search with ``faiss.IndexFlatL2`` (brute force in optimised BLAS)."""
+    """Exact search with ``faiss.IndexFlatL2`` (brute force; in BLAS for large batches)."""
 
     def __init__(self, dim: int):
         self.dim = dim

@@ -125,8 +125,8 @@ class HNSWIndex(FaissIndex):
         """Rows where the graph found fewer than k live keys: exact search over the live keys.
 
         One row at a time on one thread, so that a row's answer is the same whatever rows share
-        its batch and however many threads the run has: faiss's distances for a batch of 20
-        queries or more (computed in BLAS), or on several threads, round differently from one
+        its batch and however many threads the run has: faiss's exact distances for a batch on
+        several threads, or for a batch large enough for BLAS, round differently from one
         query's on one thread. Nor is BLAS safe here: the streams of a batch
         (``rollout.streams``) search the graph side by side, and faiss's BLAS (an OpenMP build
         of OpenBLAS) returns wrong neighbours when two threads call it at once.
