@@ -147,11 +147,16 @@ def test_a_failure_or_a_ctrl_c_ends_every_stream_at_its_next_step(
     monkeypatch: pytest.MonkeyPatch, first, raised
 ) -> None:
     monkeypatch.setenv(threads.FIXED, "2")
+    # Python's Ctrl-C handler, which a process started in the background (SIGINT ignored) lacks
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     policy = holding_one_episode(NN2, "hnsw", steps=500)
     simulators = policy.streams_of(16)
     plans = paper_plans(policy, range(16), EVALUATE, 0, explore=False).plans
     retriever = Slow(first)
-    with pytest.raises(raised):
-        streams.run_streams(simulators, plans, retriever, policy.action_space)
+    try:
+        with pytest.raises(raised):
+            streams.run_streams(simulators, plans, retriever, policy.action_space)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert len(retriever.steps) == 2  # both streams ran, and neither ran its 500 steps
     assert max(retriever.steps.values()) < 100
