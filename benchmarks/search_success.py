@@ -173,14 +173,16 @@ def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]
 
 def check_earlier(
     parser: argparse.ArgumentParser, args: argparse.Namespace, earlier: dict[str, dict[str, Any]]
-) -> dict[str, Any]:
+) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
     """Check every run against ``earlier`` (``reused_exact``), then evaluate the run with the
     fewest keys exactly again; refuse the file, in one line, where anything differs. Returns
-    what that evaluation measured.
+    each run's exact row to reuse, and what that evaluation measured.
     """
+    reused = {}
     for run in args.runs:
         try:
-            reused_exact(NNPolicy.load(run / CHECKPOINT), run, earlier[str(run)], args.episodes)
+            policy = NNPolicy.load(run / CHECKPOINT)
+            reused[str(run)] = reused_exact(policy, run, earlier[str(run)], args.episodes)
         except ValueError as error:
             parser.error(str(error))
     run = min(args.runs, key=lambda run: earlier[str(run)]["keys"])
@@ -192,7 +194,7 @@ def check_earlier(
             f"{now['success_rate']} and mean return {now['return_mean']}, the file "
             f"{before['success_rate']} and {before['return_mean']}: measure exact search again"
         )
-    return {"run": str(run), **now}
+    return reused, {"run": str(run), **now}
 
 
 def main() -> None:
@@ -226,6 +228,7 @@ def main() -> None:
     if missing:
         parser.error(f"no checkpoint ({CHECKPOINT}) in {', '.join(missing)}: give run folders")
     earlier: dict[str, dict[str, Any]] = {}
+    reused: dict[str, dict[str, Any]] = {}
     checked: dict[str, Any] = {}
     if args.exact_from is not None:
         if args.save is not None and args.save.resolve() == args.exact_from.resolve():
@@ -236,7 +239,7 @@ def main() -> None:
             parser.error(str(error))
     with threads.running():
         if earlier:
-            checked = check_earlier(parser, args, earlier)
+            reused, checked = check_earlier(parser, args, earlier)
         per_run: list[dict[str, Any]] = []
         for run in args.runs:
             policy = NNPolicy.load(run / CHECKPOINT)
@@ -246,10 +249,7 @@ def main() -> None:
                 "keys_sha256": keys_sha256(policy),
             }
             if earlier:
-                try:
-                    row["exact"] = reused_exact(policy, run, earlier[str(run)], args.episodes)
-                except ValueError as error:
-                    parser.error(str(error))
+                row["exact"] = reused[str(run)]
             if not args.without_own:
                 row["own"] = evaluate_with(policy, None, args.episodes)
             if args.guidance:
