@@ -87,3 +87,19 @@ def test_a_run_folder_with_a_checkpoint_is_refused_as_a_target(tmp_path):
     with pytest.raises(NNPolicyError, match="holds a checkpoint"):
         export(source, target)
     assert (target / "runs" / "a" / "metrics.jsonl").read_text() == "kept\n"
+
+
+def test_a_target_holding_a_link_is_refused_and_what_it_leads_to_kept(tmp_path):
+    source, target, real = tmp_path / "sweep", tmp_path / "copy", tmp_path / "real"
+    run_folder(source / "runs" / "a")
+    run_folder(source / "runs" / "b")
+    export(source, target)
+    # a run of another folder, reached through a link (its checkpoint hidden behind it)
+    run_folder(real / "b", "sticky.json")
+    (real / "b" / CHECKPOINT).mkdir()
+    shutil.rmtree(target / "runs" / "b")
+    (target / "runs" / "b").symlink_to(real / "b", target_is_directory=True)
+    with pytest.raises(NNPolicyError, match="symbolic link"):
+        export(source, target)
+    assert (real / "b" / "sticky.json").is_file()
+    assert (real / "b" / CHECKPOINT).is_dir()

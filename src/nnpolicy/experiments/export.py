@@ -71,17 +71,24 @@ def export_folder(
 
     ``runs`` are the run folders (relative to ``source``) whose ``files.run_files`` are copied.
     ``target`` must be another folder than ``source`` (``what`` names the source in the
-    refusal) and hold no checkpoint (an export, not a run's own folder); ``check`` refuses
-    whatever else the kind refuses before anything is written. An earlier export in ``target``
-    is brought up to date: a file that ``files`` names at its top, or in a run folder that
-    ``source`` has, is removed where ``source`` no longer has it (a run started again, a frame
-    strip not filmed). A run folder that ``source`` lacks is left as the earlier export holds
-    it, so that a sweep of a few runs merges into it; other files are left alone.
+    refusal) and hold no checkpoint (an export, not a run's own folder) and no symbolic link;
+    ``check`` refuses whatever else the kind refuses before anything is written. An earlier
+    export in ``target`` is brought up to date: a file that ``files`` names at its top, or in a
+    run folder that ``source`` has, is removed where ``source`` no longer has it (a run started
+    again, a frame strip not filmed). A run folder that ``source`` lacks is left as the earlier
+    export holds it, so that a sweep of a few runs merges into it; other files are left alone.
     """
     if target.resolve() == source.resolve():
         raise NNPolicyError(f"--export must name another folder than {what}")
     if check is not None:
         check()
+    linked = next((path for path in target.rglob("*") if path.is_symlink()), None)
+    if target.is_symlink() or linked is not None:
+        # a link could lead the copy, and the removal of stale files, into a run's own folder
+        raise NNPolicyError(
+            f"--export {target} holds a symbolic link ({linked or target}); an export holds "
+            "plain files only: name a new folder, or remove the link"
+        )
     held = next(target.rglob(CHECKPOINT), None) if target.is_dir() else None
     if held is not None:
         raise NNPolicyError(
