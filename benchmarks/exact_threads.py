@@ -10,6 +10,7 @@ pinned to one thread and to every core in turn (``threads.pinned``), the median 
   us_per_query_one, us_per_query_all   microseconds a query on one thread, on every core
   one_over_all                         their ratio (2 would be a team of two doing half each)
   distances_equal, rows_equal          whether the two answers are the same bit for bit
+A process that may run on one core only is refused: it would compare one thread with itself.
 """
 
 from __future__ import annotations
@@ -52,9 +53,14 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     sizes = whole_numbers(parser, "--sizes", args.sizes, 1_000)
+    every = threads.cores()
+    if every < 2:
+        parser.error(
+            "this process may run on one core only, so one thread has nothing to be compared "
+            "with: run it where it may use two or more (see taskset, or the CPU limits)"
+        )
     policy = cheetah_nn2("exact")
     rows: list[dict[str, Any]] = []
-    every = threads.cores()
     iteration = 100
     for size in sizes:
         iteration = fill(policy, size, iteration)

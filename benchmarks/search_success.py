@@ -178,6 +178,7 @@ def check_earlier(
     fewest keys exactly again; refuse the file, in one line, where anything differs. Returns
     each run's exact row to reuse, and what that evaluation measured.
     """
+    smallest = min(args.runs, key=lambda run: earlier[str(run)]["keys"])
     reused = {}
     for run in args.runs:
         try:
@@ -185,9 +186,11 @@ def check_earlier(
             reused[str(run)] = reused_exact(policy, run, earlier[str(run)], args.episodes)
         except ValueError as error:
             parser.error(str(error))
-    run = min(args.runs, key=lambda run: earlier[str(run)]["keys"])
+        if run == smallest:
+            evaluated_again = policy
+    run = smallest
     before = earlier[str(run)]
-    now = evaluate_with(NNPolicy.load(run / CHECKPOINT), "exact", args.episodes)
+    now = evaluate_with(evaluated_again, "exact", args.episodes)
     if (now["success_rate"], now["return_mean"]) != (before["success_rate"], before["return_mean"]):
         parser.error(
             f"--exact-from: {run} evaluated exactly again gives success "

@@ -2,17 +2,26 @@
 the same queries, and a bad size is refused in one line."""
 
 import json
+import os
+import shutil
 import subprocess
 import sys
-from pathlib import Path
 
-SCRIPT = Path(__file__).parents[1] / "benchmarks" / "exact_threads.py"
+import pytest
 
-
-def run(*args):
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+from benchmark_script import BENCHMARKS, run_script
+from nnpolicy import threads
 
 
+def run(*args, on_one_core=False):
+    if not on_one_core:
+        return run_script("exact_threads.py", *args)
+    core = str(min(os.sched_getaffinity(0)))
+    command = ["taskset", "-c", core, sys.executable, str(BENCHMARKS / "exact_threads.py"), *args]
+    return subprocess.run(command, capture_output=True, text=True)
+
+
+@pytest.mark.skipif(threads.cores() < 2, reason="one thread and every core are the same here")
 def test_each_index_is_timed_on_one_thread_and_on_every_core():
     ran = run("--sizes", "2000", "--json")
     assert ran.returncode == 0, ran.stderr
@@ -32,4 +41,11 @@ def test_each_index_is_timed_on_one_thread_and_on_every_core():
 def test_a_bad_size_is_refused_in_one_line():
     ran = run("--sizes", "10")
     assert ran.returncode == 2 and "--sizes" in ran.stderr.splitlines()[-1]
+    assert "Traceback" not in ran.stderr
+
+
+@pytest.mark.skipif(shutil.which("taskset") is None, reason="needs taskset to hold it to one core")
+def test_one_core_is_refused_in_one_line_as_having_nothing_to_compare():
+    ran = run("--sizes", "2000", on_one_core=True)
+    assert ran.returncode == 2 and "one core" in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr

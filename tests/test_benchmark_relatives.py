@@ -2,17 +2,14 @@
 cheaper relative, and bad input is refused in one line."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).parents[1] / "benchmarks" / "relatives.py"
+from benchmark_script import run_script
 
 
 def run(*args):
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+    return run_script("relatives.py", *args)
 
 
 def test_each_design_is_measured_on_a_small_buffer():

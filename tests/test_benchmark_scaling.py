@@ -2,14 +2,13 @@
 setting it cannot measure is refused in one line."""
 
 import json
-import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).parents[1] / "benchmarks" / "scaling.py"
-sys.path.insert(0, str(SCRIPT.parent))
+from benchmark_script import BENCHMARKS, run_script
+
+sys.path.insert(0, str(BENCHMARKS))
 from scaling import guided_label  # noqa: E402
 
 
@@ -23,17 +22,13 @@ from scaling import guided_label  # noqa: E402
     ],
 )
 def test_bad_arguments_are_refused_in_one_line(args, named):
-    ran = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+    ran = run_script("scaling.py", *args)
     assert ran.returncode == 2 and named in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr
 
 
 def test_a_row_counts_what_its_timed_collections_stored():
-    ran = subprocess.run(
-        [sys.executable, str(SCRIPT), "--max-tuples", "1000", "--guidance", "4", "--json"],
-        capture_output=True,
-        text=True,
-    )
+    ran = run_script("scaling.py", "--max-tuples", "1000", "--guidance", "4", "--json")
     assert ran.returncode == 0, ran.stderr
     (row,) = json.loads(ran.stdout)["rows"]
     # the buffer is filled with whole 200-step episodes to 1,000 tuples before the collections

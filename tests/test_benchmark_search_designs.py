@@ -1,12 +1,13 @@
 """``benchmarks/search_designs.py``: its recall tells exact answers from others, and the
 successors' shortcut is counted."""
 
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+from benchmark_script import run_script
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "benchmarks"))
 import search_designs  # noqa: E402
@@ -56,7 +57,6 @@ def test_successors_taken_skip_the_graph_and_every_design_runs(workload):
 
 @pytest.mark.parametrize("option", [["--tuples", "5"], ["--episodes", "0"], ["--tuples", "x"]])
 def test_bad_options_are_refused_in_one_line(option):
-    script = Path(__file__).parents[1] / "benchmarks" / "search_designs.py"
-    ran = subprocess.run([sys.executable, str(script), *option], capture_output=True, text=True)
+    ran = run_script("search_designs.py", *option)
     assert ran.returncode == 2 and option[0] in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr

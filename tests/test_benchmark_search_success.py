@@ -2,23 +2,17 @@
 many episodes as asked, and bad input refused in one line."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
+from benchmark_script import run_script
 from nnpolicy.experiments.run_folder import CHECKPOINT
 from nnpolicy.policies import NN2, NNConfig
 from nnpolicy.policies.options import Engine
 
-SCRIPT = Path(__file__).parents[1] / "benchmarks" / "search_success.py"
-
 
 def run(*args):
-    return subprocess.run(
-        [sys.executable, str(SCRIPT), *map(str, args)], capture_output=True, text=True
-    )
+    return run_script("search_success.py", *args)
 
 
 def test_each_search_is_evaluated_on_the_episodes_asked_for(tmp_path):

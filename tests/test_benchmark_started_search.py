@@ -1,10 +1,11 @@
 """``benchmarks/started_search.py``: its recall check finds the misses it is there to count."""
 
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from benchmark_script import run_script
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "benchmarks"))
 import started_search  # noqa: E402
@@ -27,10 +28,7 @@ def test_exact_search_is_all_hits_and_loose_successors_are_not():
     + [("--settings", v) for v in ("0", "7", "1,x", "")],
 )
 def test_bad_sizes_and_settings_are_refused_in_one_line(option, value):
-    script = Path(__file__).parents[1] / "benchmarks" / "started_search.py"
-    ran = subprocess.run(
-        [sys.executable, str(script), option, value], capture_output=True, text=True
-    )
+    ran = run_script("started_search.py", option, value)
     assert ran.returncode == 2 and option in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr
 
@@ -46,11 +44,6 @@ def test_the_streams_and_one_stream_are_timed_on_the_same_episodes(monkeypatch):
 
 def test_a_collection_that_stores_an_episode_is_refused_in_one_line():
     # at 1,000 random tuples one of the 100 timed exploring episodes succeeds and is stored
-    script = Path(__file__).parents[1] / "benchmarks" / "started_search.py"
-    ran = subprocess.run(
-        [sys.executable, str(script), "--sizes", "1000", "--settings", "1"],
-        capture_output=True,
-        text=True,
-    )
+    ran = run_script("started_search.py", "--sizes", "1000", "--settings", "1")
     assert ran.returncode == 2 and "stored a successful episode" in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr

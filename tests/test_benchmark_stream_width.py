@@ -1,10 +1,11 @@
 """``benchmarks/stream_width.py``: two streams at any width, checked against one stream."""
 
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from benchmark_script import run_script
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "benchmarks"))
 import stream_width  # noqa: E402
@@ -36,7 +37,6 @@ def test_every_stream_cuts_narrow_and_python_stepped_batches_the_library_keeps_w
 
 @pytest.mark.parametrize("option", [["--widths", "4,x"], ["--widths", "0"], ["--tuples", "10"]])
 def test_bad_options_are_refused_in_one_line(option):
-    script = Path(__file__).parents[1] / "benchmarks" / "stream_width.py"
-    ran = subprocess.run([sys.executable, str(script), *option], capture_output=True, text=True)
+    ran = run_script("stream_width.py", *option)
     assert ran.returncode == 2 and option[0] in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr
