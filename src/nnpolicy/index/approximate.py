@@ -89,7 +89,7 @@ class IVFIndex(FaissIndex):
 
     def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Approximate nearest stored key of each query, never a missing one (see ``knn``)."""
-        distances, rows = self.knn(queries, 1)
+        distances, rows = self._knn(queries, 1)
         return distances[:, 0], rows[:, 0]
 
     def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -98,6 +98,9 @@ class IVFIndex(FaissIndex):
         A query whose probed cells hold fewer than ``k`` keys (eviction empties cells) is
         searched again over every cell, which is exact up to the rounding.
         """
+        return self._knn(queries, k)
+
+    def _knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         k = check_k(k, len(self))
         keys = as_keys(queries, self.dim)
         if self._cells is None:
@@ -185,7 +188,9 @@ def measured_recall(index: Any, keys: np.ndarray, seed: int = 0) -> float:
     keys = as_keys(keys, keys.shape[1])
     picks = keys[np.sort(rng.choice(len(keys), min(RECALL_QUERIES, len(keys)), replace=False))]
     exact = FlatIndex.from_keys(keys)
-    gaps, _ = exact.knn(picks, 2)  # the first neighbour is the key itself
+    # the first neighbour is the key itself; a lone key's second is faiss's empty result
+    gaps = np.full((len(picks), 2), np.finfo(np.float32).max, dtype=np.float32)
+    gaps[:, : min(2, len(keys))] = exact.knn(picks, min(2, len(keys)))[0]
     direction = rng.standard_normal(picks.shape)
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
     return recall_against_exact(index, picks + np.sqrt(gaps[:, 1:2]) * direction, keys, exact)

@@ -145,13 +145,16 @@ class FlatIndex(FaissIndex):
         """Nearest stored key of each query (the lower row on a tie)."""
         if len(self) == 0:
             raise ValueError("search in an empty index")
-        distances, rows = self.knn(queries, 1)
+        distances, rows = self._knn(queries, 1)
         return distances[:, 0], rows[:, 0]
 
     def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest stored keys of each query ((b, k) each), nearest first, the lower
         row first on a tie: the answer of faiss's exact search on one thread.
         """
+        return self._knn(queries, k)
+
+    def _knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         k = check_k(k, len(self))
         queries = as_keys(queries, self.dim)
         wide = min(len(self), k + WIDER)
