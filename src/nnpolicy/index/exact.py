@@ -40,10 +40,12 @@ class FaissIndex:
         """The share of the stored keys one query compares itself with."""
         return 1.0
 
-    def use_threads_for(self, queries: int) -> None:
-        """Give faiss as many threads as a search of ``queries`` queries pays for now."""
+    def use_threads_for(self, queries: int) -> int:
+        """Give faiss as many threads as a search of ``queries`` queries pays for now; the count."""
         stored = len(self) * self.scanned_fraction()
-        threads.apply(threads.search_threads(queries, int(stored), self.dim))
+        count = threads.search_threads(queries, int(stored), self.dim)
+        threads.apply(count)
+        return count
 
     def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest stored key of each query (approximate for an approximate index)."""
@@ -94,6 +96,11 @@ def rounding_bound(dim: int) -> float:
     return 4.0 * (dim + 3) * 2.0**-24
 
 
+def blas_threshold() -> int:
+    """The numbers in a batch (queries x dim) from which faiss computes exact search in BLAS."""
+    return int(faiss.cvar.distance_compute_blas_threshold)
+
+
 class FlatIndex(FaissIndex):
     """Exact search: the answer faiss's flat index gives on one thread, found on several.
 
@@ -106,7 +113,8 @@ class FlatIndex(FaissIndex):
     (``rounding_bound``) cannot have left out a key as near as the ``k``-th: faiss put every
     other key at least as far as its widest candidate, and that lies beyond the ``k``-th by more
     than the rounding. Any other query (among a crowd of keys at about one distance) is searched
-    again, alone, on one thread.
+    again, alone, on one thread. A search that gets one thread (a small one, or a run's share
+    of one core) and a batch below faiss's BLAS threshold is that answer already.
     """
 
     def __init__(self, dim: int):
@@ -157,8 +165,10 @@ class FlatIndex(FaissIndex):
     def _knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         k = check_k(k, len(self))
         queries = as_keys(queries, self.dim)
+        if self.use_threads_for(len(queries)) == 1 and len(queries) * self.dim < blas_threshold():
+            distances, rows = self._index.search(queries, k)  # one thread: the answer itself
+            return distances, rows.astype(np.int64)
         wide = min(len(self), k + WIDER)
-        self.use_threads_for(len(queries))
         rough, rows = self._index.search(queries, wide)
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         again = np.empty(rows.shape, dtype=np.float32)
