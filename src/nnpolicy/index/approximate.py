@@ -39,9 +39,7 @@ class IVFIndex(FaissIndex):
 
     Training and adding run on one thread: faiss's k-means and its assignment of keys to cells
     round with the threads they run on (centroids trained on one thread and on two differ), so
-    cells made on a run's share of the cores would follow the other runs on the machine. For the
-    same reason a search picks its cells by exact search over the centroids (``FlatIndex``,
-    which answers as on one thread) before it scans them.
+    cells made on a run's share of the cores would follow the other runs on the machine.
     """
 
     def __init__(self, dim: int, nlist: int, nprobe: int = 8):
@@ -57,7 +55,6 @@ class IVFIndex(FaissIndex):
         self._index.set_direct_map_type(faiss.DirectMap.Hashtable)  # type: ignore[attr-defined]
         self._removed = 0
         self._next_id = 0
-        self._cells: FlatIndex | None = None  # exact search over the centroids, once trained
 
     @classmethod
     def from_keys(cls, keys: np.ndarray, nprobe: int = 8, seed: int = 0) -> IVFIndex:
@@ -88,26 +85,31 @@ class IVFIndex(FaissIndex):
         self._next_id += len(keys)
 
     def search(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Approximate nearest stored key of each query, never a missing one (see ``knn``)."""
-        distances, rows = self._knn(queries, 1)
-        return distances[:, 0], rows[:, 0]
+        """Approximate nearest stored key of each query, never a missing one.
+
+        A query whose probed cells are all empty (eviction empties cells) gets faiss's -1;
+        those queries are searched again over every cell, which is exact up to the rounding.
+        """
+        distances, ids = super().search(queries)
+        missing = np.flatnonzero(ids < 0)
+        if len(missing):
+            everywhere = faiss.SearchParametersIVF(nprobe=self.nlist)  # type: ignore[call-arg]
+            again, again_ids = self._index.search(
+                as_keys(queries[missing], self.dim), 1, params=everywhere
+            )
+            distances[missing], ids[missing] = again[:, 0], again_ids[:, 0]
+        return distances, ids - self._removed
 
     def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Approximate ``k`` nearest stored keys of each query, nearest first, never missing.
 
-        A query whose probed cells hold fewer than ``k`` keys (eviction empties cells) is
-        searched again over every cell, which is exact up to the rounding.
+        A query whose probed cells hold fewer than ``k`` keys is searched again over every
+        cell, as ``search`` does for one.
         """
-        return self._knn(queries, k)
-
-    def _knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         k = check_k(k, len(self))
         keys = as_keys(queries, self.dim)
-        if self._cells is None:
-            self._cells = FlatIndex.over(self._quantizer)
-        cell_distances, cells = self._cells.knn(keys, int(self._index.nprobe))
         self.use_threads_for(len(keys))
-        distances, ids = self._index.search_preassigned(keys, k, cells, cell_distances)
+        distances, ids = self._index.search(keys, k)
         missing = np.flatnonzero((ids < 0).any(axis=1))
         if len(missing):
             everywhere = faiss.SearchParametersIVF(nprobe=self.nlist)  # type: ignore[call-arg]
@@ -146,7 +148,6 @@ class IVFIndex(FaissIndex):
             raise ValueError(f"expected an IVF scalar-quantizer index, got {type(loaded).__name__}")
         index._index = loaded
         index._quantizer = loaded.quantizer  # type: ignore[assignment]
-        index._cells = None
         index.dim, index.nlist = int(loaded.d), int(loaded.nlist)
         index._removed, index._next_id = int(removed), int(next_id)
         if len(index) != next_id - removed:
@@ -187,23 +188,16 @@ def measured_recall(index: Any, keys: np.ndarray, seed: int = 0) -> float:
     rng = np.random.default_rng(seed)
     keys = as_keys(keys, keys.shape[1])
     picks = keys[np.sort(rng.choice(len(keys), min(RECALL_QUERIES, len(keys)), replace=False))]
-    exact = FlatIndex.from_keys(keys)
-    # the first neighbour is the key itself; a lone key's second is faiss's empty result
-    gaps = np.full((len(picks), 2), np.finfo(np.float32).max, dtype=np.float32)
-    gaps[:, : min(2, len(keys))] = exact.knn(picks, min(2, len(keys)))[0]
+    gaps, _ = faiss.knn(picks, keys, 2)  # the first neighbour is the key itself
     direction = rng.standard_normal(picks.shape)
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-    return recall_against_exact(index, picks + np.sqrt(gaps[:, 1:2]) * direction, keys, exact)
+    return recall_against_exact(index, picks + np.sqrt(gaps[:, 1:2]) * direction, keys)
 
 
-def recall_against_exact(
-    index: Any, queries: np.ndarray, keys: np.ndarray, exact: FlatIndex | None = None
-) -> float:
-    """Fraction of ``queries`` whose nearest key ``index`` finds, judged by exact search
-    (``exact``: an exact index of ``keys``, if one is at hand).
-    """
+def recall_against_exact(index: Any, queries: np.ndarray, keys: np.ndarray) -> float:
+    """Fraction of ``queries`` whose nearest key ``index`` finds, judged by exact search."""
     queries, keys = as_keys(queries, keys.shape[1]), as_keys(keys, keys.shape[1])
-    true_distances, true_rows = (exact or FlatIndex.from_keys(keys)).knn(queries, 1)
+    true_distances, true_rows = faiss.knn(queries, keys, 1)
     distances, rows = index.search(queries)
     # Distances are float32 sums computed in different orders: allow for their rounding (in
     # float64, where faiss's largest float32 for an empty result cannot overflow).

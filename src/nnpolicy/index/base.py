@@ -15,14 +15,11 @@ class NeighbourIndex(Protocol):
 
     @property
     def answers_alone(self) -> bool:
-        """Whether the policies may run this index's queries in streams (``rollout.streams``),
-        which needs a query's answer to be the same whatever other queries share its batch.
+        """Whether a query's answer is the same whatever other queries share its batch.
 
-        True for the graph (each query walks it on its own, and costs about twice as much on one
-        thread as on two). False for exact search and the inverted file: their answers do not
-        depend on the batch either, but streams would put each search on one thread, where
-        faiss's exact search was measured 5 to 10 times slower and the inverted file 1.6 to 1.9
-        times (docs/speed.md, "Exact search on one thread").
+        True for the graph (each query walks it on its own); False for faiss's flat and
+        inverted-file indexes, whose distances for a batch may round differently from one
+        query's.
         """
         ...
 
