@@ -52,9 +52,11 @@ def random_episodes(policy: NNPolicy, count: int, iteration: int) -> list[Episod
 
 
 @contextlib.contextmanager
-def guided(policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0) -> Iterator[list[int]]:
+def guided(
+    policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0, gap: float = 0.0
+) -> Iterator[list[int]]:
     """``policy`` under successor-guided search (``--guidance K --guide-tolerance T
-    --guide-ef E``).
+    --guide-ef E --guide-gap G``).
 
     Yields a one-element list that counts the queries that guided search sent on to the
     policy's index meanwhile (without guidance every step searches, and none is counted). The
@@ -63,7 +65,9 @@ def guided(policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0) -> It
     config, index = policy.config, policy.index
     policy.config = replace(
         config,
-        engine=replace(config.engine, guidance=guidance, guide_tolerance=tolerance, guide_ef=ef),
+        engine=replace(
+            config.engine, guidance=guidance, guide_tolerance=tolerance, guide_ef=ef, guide_gap=gap
+        ),
     )
     searched = [0]
     knn, knn_from = index.knn, index.knn_from
@@ -209,10 +213,13 @@ def rerun_parser(doc: str, runs: str) -> argparse.ArgumentParser:
 
 
 def add_guidance_options(parser: argparse.ArgumentParser, guidance_help: str) -> None:
-    """``--guidance K --guide-tolerance T --guide-ef E``, as ``nnpolicy train`` takes them."""
+    """``--guidance K --guide-tolerance T --guide-ef E --guide-gap G``, as ``nnpolicy train``
+    takes them.
+    """
     parser.add_argument("--guidance", type=int, default=0, help=guidance_help)
     parser.add_argument("--guide-tolerance", type=float, default=0.1, help="T (default 0.1)")
     parser.add_argument("--guide-ef", type=int, default=0, help="E (default 0: from the top)")
+    parser.add_argument("--guide-gap", type=float, default=0.0, help="G (default 0: no gap test)")
 
 
 def check_guidance(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
@@ -223,3 +230,8 @@ def check_guidance(parser: argparse.ArgumentParser, args: argparse.Namespace) ->
         )
     if args.guide_ef and not args.guidance:
         parser.error("--guide-ef begins the search at the successors: give --guidance K too")
+    if args.guide_gap and (args.guidance < 2 or args.guide_gap < 1):
+        parser.error(
+            "--guide-gap sets the nearest successor against the next nearest: give a gap of at "
+            "least 1 and --guidance 2 or more"
+        )

@@ -29,6 +29,10 @@ step (a batch of 100 a step), are the workload every design answers:
                        the other steps' search begun at them with 24 candidates (``--guidance 8
                        --guide-tolerance -0.1 --guide-ef 24``: the fastest setting measured at
                        recall 0.99 at a million tuples, ``started_search.py``)
+  ours-hnsw-gap        the nearest successor taken where the next nearest lies at least 2.5
+                       times as far, the other steps' search begun at the successors with 24
+                       candidates (``--guidance 8 --guide-tolerance 100 --guide-gap 2.5
+                       --guide-ef 24``)
 
 For each: microseconds of search per step (a batch's time over its 100 queries, over as many
 steps as fit in --seconds, at least 2), microseconds of insertion per stored tuple (adding
@@ -67,6 +71,7 @@ INSERTED = 1000
 GUIDANCE, TOLERANCE = 8, 0.1
 BEGUN_TOLERANCE, BEGUN_EF = -1.0, 16
 TAKEN_TOLERANCE, TAKEN_EF = -0.1, 24
+GAP_TOLERANCE, GAP_EF, GAP = 100.0, 24, 2.5
 RELATIVES = ("kd-tree-per-episode", "brute-force")
 OURS = (
     "ours-default",
@@ -74,6 +79,7 @@ OURS = (
     "ours-hnsw-guided",
     "ours-hnsw-begun",
     "ours-hnsw-taken-or-begun",
+    "ours-hnsw-gap",
 )
 
 Answer = Callable[[np.ndarray], np.ndarray]
@@ -188,12 +194,13 @@ def measure(policy: NN2, seconds: float) -> dict[str, Any]:
     )
     saved_index, policy.index = policy.index, graph
     try:
-        for name, tolerance, ef in (
-            ("ours-hnsw-guided", TOLERANCE, 0),
-            ("ours-hnsw-begun", BEGUN_TOLERANCE, BEGUN_EF),
-            ("ours-hnsw-taken-or-begun", TAKEN_TOLERANCE, TAKEN_EF),
+        for name, tolerance, ef, gap in (
+            ("ours-hnsw-guided", TOLERANCE, 0, 0.0),
+            ("ours-hnsw-begun", BEGUN_TOLERANCE, BEGUN_EF, 0.0),
+            ("ours-hnsw-taken-or-begun", TAKEN_TOLERANCE, TAKEN_EF, 0.0),
+            ("ours-hnsw-gap", GAP_TOLERANCE, GAP_EF, GAP),
         ):
-            with guided(policy, GUIDANCE, tolerance, ef) as searched:
+            with guided(policy, GUIDANCE, tolerance, ef, gap) as searched:
                 record(name, _stepping(policy), designs["ours-hnsw"]["insert_us_per_tuple"])
             row = designs[name]
             row["searched_share"] = searched[0] / ((row["steps_timed"] + 1) * SIDE_BY_SIDE)

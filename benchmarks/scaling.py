@@ -100,7 +100,7 @@ def main() -> None:
         )
         if args.guidance:
             rate, share = collection_rate(
-                policy, args.guidance, args.guide_tolerance, args.guide_ef
+                policy, args.guidance, args.guide_tolerance, args.guide_ef, args.guide_gap
             )
             rows[-1].update(guided_collect_steps_s=rate, guided_searched_share=share)
         rows[-1].update(tuples=policy.buffer.steps, stored_while_timed=policy.buffer.steps - before)
@@ -112,9 +112,12 @@ def main() -> None:
         result.update(guidance=args.guidance, guide_tolerance=args.guide_tolerance)
         if args.guide_ef:
             result["guide_ef"] = args.guide_ef
+        if args.guide_gap:
+            result["guide_gap"] = args.guide_gap
         result["guided_step_time_ratio"] = step_time_ratio(rows, "guided_collect_steps_s")
     if args.plot:
-        plot(rows, args.plot, guided_label(args.guidance, args.guide_tolerance, args.guide_ef))
+        label = guided_label(args.guidance, args.guide_tolerance, args.guide_ef, args.guide_gap)
+        plot(rows, args.plot, label)
     if args.json:
         print(json.dumps(result))
         return
@@ -140,14 +143,16 @@ def main() -> None:
             print(f"{key}: {result[key]}")
 
 
-def collection_rate(policy: NN2, guidance: int, tolerance: float, ef: int) -> tuple[float, float]:
+def collection_rate(
+    policy: NN2, guidance: int, tolerance: float, ef: int, gap: float = 0.0
+) -> tuple[float, float]:
     """NN-2's training collection, steps/s, under a guidance setting; and its searched share.
 
     The same 100 exploring episodes whatever the setting, collected ``REPEATS`` times (the
     median rate: one collection at a small buffer lasts about a second, within the machine's
     noise); the share is the steps whose query reached the index (1 without guidance).
     """
-    with guided(policy, guidance, tolerance, ef) as searched:
+    with guided(policy, guidance, tolerance, ef, gap) as searched:
         rates = []
         for _ in range(REPEATS):
             searched[0] = 0
@@ -166,13 +171,16 @@ def step_time_ratio(rows: list[dict[str, Any]], rate: str) -> float | None:
     return float(base[0][rate] / base[-1][rate])
 
 
-def guided_label(guidance: int, tolerance: float, ef: int) -> str:
+def guided_label(guidance: int, tolerance: float, ef: int, gap: float = 0.0) -> str:
     """The plot's name for the guided curve: the search begun at the successors at every step
-    (T -1), or successor-guided search at T (its searches begun there with E).
+    (T -1), or successor-guided search at T (and gap G; its searches begun there with E).
     """
     if ef and tolerance <= -1:
         return f"begun at the successors (K {guidance}, E {ef})"
-    return f"successor-guided (K {guidance}, T {tolerance:g}" + (f", E {ef})" if ef else ")")
+    gap_part = f", G {gap:g}" if gap else ""
+    return f"successor-guided (K {guidance}, T {tolerance:g}{gap_part}" + (
+        f", E {ef})" if ef else ")"
+    )
 
 
 def plot(rows: list[dict[str, Any]], path: str, guided_name: str = "") -> None:

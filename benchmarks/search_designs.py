@@ -15,7 +15,9 @@ batch of histories a step on one thread, as one stream of NN-2 asks them:
 The designs: the graph NN-2 uses (``--index hnsw``, 32 links) searched from its top keeping 32 or 48
 candidates; its search begun at the successors of the previous step's 8 nearest keeping 16 or
 24 (``--guide-tolerance -1 --guide-ef E``); the successors taken at tolerance -0.1, the other
-steps begun there with 24; a graph of 16 links, from its top (48, 64) and begun (24, 32); and a
+steps begun there with 24; the nearest successor taken where the next nearest lies at least 2
+or 2.5 times as far (``--guide-tolerance 100 --guide-gap G``), the other steps begun there
+with 24; a graph of 16 links, from its top (48, 64) and begun (24, 32); and a
 graph of the keys' 24 leading principal components, from its top (32, 48), its 16 nearest
 re-ranked in the full keys. Each graph is built from the buffer's keys on one thread, as a
 policy builds its own.
@@ -69,9 +71,12 @@ def from_top(graph: HNSWIndex, ef: int) -> Step:
     return step
 
 
-def begun(policy: NN2, graph: HNSWIndex, keys: np.ndarray, ef: int, tolerance: float) -> Step:
-    """Successor-guided: the successors taken where they fit (``tolerance`` above -1), the
-    other histories' search begun at them keeping ``ef`` candidates.
+def begun(
+    policy: NN2, graph: HNSWIndex, keys: np.ndarray, ef: int, tolerance: float, gap: float = 0.0
+) -> Step:
+    """Successor-guided: the successors taken where they fit (``tolerance`` above -1, and with
+    ``gap`` the next nearest successor at least ``gap`` times as far), the other histories'
+    search begun at them keeping ``ef`` candidates.
     """
     ends = np.cumsum(policy.buffer.lengths)
     top = from_top(graph, 32)
@@ -84,7 +89,10 @@ def begun(policy: NN2, graph: HNSWIndex, keys: np.ndarray, ef: int, tolerance: f
         order = np.argsort(near, axis=1, kind="stable")
         found = np.take_along_axis(starts, order, axis=1)
         found_d = np.take_along_axis(near, order, axis=1)
-        search = np.flatnonzero(found_d[:, 0] > (1.0 + tolerance) * distances)
+        missed = found_d[:, 0] > (1.0 + tolerance) * distances
+        if gap > 0:
+            missed |= found_d[:, 1] < gap * found_d[:, 0]
+        search = np.flatnonzero(missed)
         if len(search):
             squared, rows = graph.knn_from(queries[search], CANDIDATES, starts[search], ef)
             found[search], found_d[search] = rows, np.sqrt(np.maximum(squared, 0.0))
@@ -158,6 +166,14 @@ def designs(policy: NN2, keys: np.ndarray) -> list[tuple[str, Callable[[], Step]
         (
             "32 links, successors at -0.1, else begun with 24",
             lambda: begun(policy, graph(32), keys, 24, -0.1),
+        ),
+        (
+            "32 links, successors at gap 2, else begun with 24",
+            lambda: begun(policy, graph(32), keys, 24, 100.0, 2.0),
+        ),
+        (
+            "32 links, successors at gap 2.5, else begun with 24",
+            lambda: begun(policy, graph(32), keys, 24, 100.0, 2.5),
         ),
         ("16 links, from the top, 48", lambda: from_top(graph(16), 48)),
         ("16 links, from the top, 64", lambda: from_top(graph(16), 64)),

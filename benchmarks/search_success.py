@@ -76,10 +76,15 @@ def evaluate_with(
 
 
 def evaluate_guided(
-    policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0, episodes: int | None = None
+    policy: NNPolicy,
+    guidance: int,
+    tolerance: float,
+    ef: int = 0,
+    episodes: int | None = None,
+    gap: float = 0.0,
 ) -> dict[str, Any]:
     """Evaluate ``policy`` with its own index under successor-guided search, then restore it."""
-    with guided(policy, guidance, tolerance, ef):
+    with guided(policy, guidance, tolerance, ef, gap):
         return evaluate_with(policy, None, episodes)
 
 
@@ -257,7 +262,12 @@ def main() -> None:
                 row["own"] = evaluate_with(policy, None, args.episodes)
             if args.guidance:
                 row["guided"] = evaluate_guided(
-                    policy, args.guidance, args.guide_tolerance, args.guide_ef, args.episodes
+                    policy,
+                    args.guidance,
+                    args.guide_tolerance,
+                    args.guide_ef,
+                    args.episodes,
+                    args.guide_gap,
                 )
             for kind in measured:
                 row[kind] = evaluate_with(policy, kind, args.episodes)
@@ -274,6 +284,8 @@ def main() -> None:
         guidance: dict[str, float] = {"k": args.guidance, "tolerance": args.guide_tolerance}
         if args.guide_ef:
             guidance["ef"] = args.guide_ef
+        if args.guide_gap:
+            guidance["gap"] = args.guide_gap
         out["guidance"] = guidance
     if args.json:
         print(json.dumps(out))

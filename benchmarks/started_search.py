@@ -23,8 +23,10 @@ The settings: the graph searched from its top every step (the policy's own searc
 candidates); every step begun at the successors of the previous step's 8 nearest (tolerance
 -1: no step is answered by the successors alone) keeping 16 or 24 candidates; and successors
 taken at tolerance -0.1 or 0, the other steps begun at them with 16; and successors taken at
-tolerance -0.1, the other steps begun at them with 24. ``--settings`` measures only the
-settings of those numbers (1 to 6, in the order above). Each row also goes to stderr (to
+tolerance -0.1, the other steps begun at them with 24; and the nearest successor taken
+where the next nearest lies at least 2 or 2.5 times as far (``--guide-gap``, tolerance 100:
+the gap alone decides), the other steps begun at them with 24. ``--settings`` measures only
+the settings of those numbers (1 to 8, in the order above). Each row also goes to stderr (to
 stdout without --json) as soon as it is measured.
 """
 
@@ -44,15 +46,17 @@ from nnpolicy.policies import NN2, guided_search
 from nnpolicy.rollout.episodes import EVALUATE, TRAIN
 from throughput import gym_step_rate
 
-SETTINGS: tuple[tuple[str, int, float, int], ...] = (
-    ("the graph from its top", 0, 0.0, 0),
-    ("begun at the successors, 16 candidates", 8, -1.0, 16),
-    ("begun at the successors, 24 candidates", 8, -1.0, 24),
-    ("successors at tolerance -0.1, else begun there with 16", 8, -0.1, 16),
-    ("successors at tolerance 0, else begun there with 16", 8, 0.0, 16),
-    ("successors at tolerance -0.1, else begun there with 24", 8, -0.1, 24),
+SETTINGS: tuple[tuple[str, int, float, int, float], ...] = (
+    ("the graph from its top", 0, 0.0, 0, 0.0),
+    ("begun at the successors, 16 candidates", 8, -1.0, 16, 0.0),
+    ("begun at the successors, 24 candidates", 8, -1.0, 24, 0.0),
+    ("successors at tolerance -0.1, else begun there with 16", 8, -0.1, 16, 0.0),
+    ("successors at tolerance 0, else begun there with 16", 8, 0.0, 16, 0.0),
+    ("successors at tolerance -0.1, else begun there with 24", 8, -0.1, 24, 0.0),
+    ("successors at gap 2, else begun there with 24", 8, 100.0, 24, 2.0),
+    ("successors at gap 2.5, else begun there with 24", 8, 100.0, 24, 2.5),
 )
-"""(name, guidance K, tolerance T, guide_ef E) of each setting measured."""
+"""(name, guidance K, tolerance T, guide_ef E, guide_gap G) of each setting measured."""
 REPEATS = 3
 
 
@@ -144,8 +148,8 @@ def main() -> None:
     for size in sizes:
         iteration = fill(policy, size, iteration)
         gym_rate = gym_step_rate(20_000)
-        for name, guidance, tolerance, ef in settings:
-            with guided(policy, guidance, tolerance, ef) as searched:
+        for name, guidance, tolerance, ef, gap in settings:
+            with guided(policy, guidance, tolerance, ef, gap) as searched:
                 try:
                     rate, one = collection_rates(policy)
                 except BufferGrew as error:
@@ -159,6 +163,7 @@ def main() -> None:
                 "guidance": guidance,
                 "guide_tolerance": tolerance,
                 "guide_ef": ef,
+                "guide_gap": gap,
                 "collect_steps_s": rate,
                 "collect_steps_s_one_stream": one,
                 "streams_over_one_stream": rate / one,

@@ -25,6 +25,7 @@ def test_each_design_is_measured_on_a_small_buffer():
         "ours-hnsw-guided",
         "ours-hnsw-begun",
         "ours-hnsw-taken-or-begun",
+        "ours-hnsw-gap",
     }
     assert designs["brute-force"]["recall"] == 1.0
     begun = designs["ours-hnsw-begun"]
@@ -32,6 +33,7 @@ def test_each_design_is_measured_on_a_small_buffer():
     assert begun["recall"] >= 0.95 and begun["ratio_over_best_relative"] > 0
     taken = designs["ours-hnsw-taken-or-begun"]
     assert 0 < taken["searched_share"] < 1  # some steps are the successors' alone
+    assert 0 < designs["ours-hnsw-gap"]["searched_share"] < 1
 
 
 @pytest.mark.parametrize(

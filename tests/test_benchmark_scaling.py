@@ -19,6 +19,8 @@ from scaling import guided_label  # noqa: E402
         (["--guidance", "8", "--guide-ef", "-1"], "--guide-ef"),
         (["--guidance", "8", "--guide-tolerance", "-2"], "--guide-tolerance"),
         (["--max-tuples", "10"], "--max-tuples"),
+        (["--guidance", "1", "--guide-gap", "2"], "--guide-gap"),
+        (["--guidance", "8", "--guide-gap", "0.5"], "--guide-gap"),
     ],
 )
 def test_bad_arguments_are_refused_in_one_line(args, named):
@@ -40,3 +42,4 @@ def test_the_plot_names_the_guided_search_it_measured():
     assert guided_label(8, -1.0, 16) == "begun at the successors (K 8, E 16)"
     assert guided_label(8, -0.1, 24) == "successor-guided (K 8, T -0.1, E 24)"
     assert guided_label(8, 0.1, 0) == "successor-guided (K 8, T 0.1)"
+    assert guided_label(8, 100.0, 24, 2.5) == "successor-guided (K 8, T 100, G 2.5, E 24)"

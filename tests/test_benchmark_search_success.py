@@ -28,6 +28,8 @@ def test_each_search_is_evaluated_on_the_episodes_asked_for(tmp_path):
         "-1",
         "--guide-ef",
         "16",
+        "--guide-gap",
+        "2",
         "--episodes",
         "6",
         "--json",
@@ -35,7 +37,8 @@ def test_each_search_is_evaluated_on_the_episodes_asked_for(tmp_path):
     assert ran.returncode == 0, ran.stderr
     out = json.loads(ran.stdout)
     row = out["runs"][0]
-    assert out["episodes"] == 6 and out["guidance"] == {"k": 8, "tolerance": -1.0, "ef": 16}
+    guidance = {"k": 8, "tolerance": -1.0, "ef": 16, "gap": 2.0}
+    assert out["episodes"] == 6 and out["guidance"] == guidance
     assert {kind: row[kind]["episodes"] for kind in ("own", "guided", "exact")} == {
         "own": 6,
         "guided": 6,
@@ -64,6 +67,7 @@ def test_without_own_only_the_others_are_evaluated_and_each_run_is_saved(tmp_pat
         (["--episodes", "0"], "--episodes"),
         (["--guide-ef", "-1"], "--guide-ef"),
         (["--guide-ef", "16"], "--guidance"),
+        (["--guide-gap", "2"], "--guide-gap"),
         (["--kinds", "hnsw"], "--kinds"),
     ],
 )

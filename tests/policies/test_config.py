@@ -71,7 +71,7 @@ def test_an_option_set_to_its_default_leaves_its_group_absent():
 
 def test_every_option_has_a_flag_help_rule_and_section():
     flags = [option.flag for option in OPTIONS]
-    assert len(flags) == len(set(flags)) == len(NNConfig().flat()) == 42
+    assert len(flags) == len(set(flags)) == len(NNConfig().flat()) == 43
     assert all(option.help and option.rule for option in OPTIONS)
     paper = [option.flag for option in OPTIONS if option.section == PAPER]
     assert paper[:3] == ["threshold", "train_episodes", "eval_episodes"] and len(paper) == 12
@@ -122,7 +122,7 @@ def test_a_combination_that_makes_no_sense_is_one_line(build, message):
     assert "\n" not in str(caught.value)
 
 
-ADDED_SINCE = {"engine": {"guide_ef": 0}}
+ADDED_SINCE = {"engine": {"guide_gap": 0.0, "guide_ef": 0}}
 """Options added after the committed run folders were written, with the default they load with."""
 
 

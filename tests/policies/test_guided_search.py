@@ -19,8 +19,10 @@ def trained():
     return NN2(REACHER, NNConfig(seed=0, train_episodes=60, engine=Engine(index="exact"))).learn(4)
 
 
-def guided(policy, guidance=8, tolerance=0.1, index="exact", ef=0):
-    engine = Engine(index=index, guidance=guidance, guide_tolerance=tolerance, guide_ef=ef)
+def guided(policy, guidance=8, tolerance=0.1, index="exact", ef=0, gap=0.0):
+    engine = Engine(
+        index=index, guidance=guidance, guide_tolerance=tolerance, guide_ef=ef, guide_gap=gap
+    )
     copy = NN2(REACHER, dataclasses.replace(policy.config, engine=engine))
     copy.buffer = policy.buffer
     copy.rebuild_index()
@@ -127,3 +129,49 @@ def test_begun_guided_runs_on_the_graph_resume_as_uninterrupted(tmp_path):
 def test_guide_ef_without_guidance_is_refused():
     with pytest.raises(NNPolicyError, match="set guidance above 0 too"):
         NNConfig(engine=Engine(guide_ef=16))
+
+
+def test_a_gap_sends_successors_that_do_not_stand_out_to_the_index(trained):
+    policy = guided(trained, tolerance=100.0, gap=2.0)
+    tuple_ = 5
+    successor = guided_search.successors(policy, np.array([tuple_]))
+    history = policy.config.history
+    rows = np.maximum(successor[0] + np.arange(1 - history, 1), 0)  # tuple 5 of episode 0
+    query = policy.buffer.observations[rows].reshape(1, -1) + 1e-3
+    searched = []
+    knn = policy.index.knn
+
+    def counted(queries, k):
+        searched.append(len(queries))
+        return knn(queries, k)
+
+    policy.index.knn = counted
+    for candidates, taken in (([tuple_] * 8, False), ([tuple_] + [0] * 7, True)):
+        guide = guided_search.fresh_state(1, 8)
+        guide[0, :8], guide[0, 8] = candidates, 1.0
+        searched.clear()
+        answer = guided_search.nearest(policy, query, guide)
+        # eight copies of one successor: the next nearest is as near, so the index decides
+        assert (not searched) == taken
+        if taken:
+            assert answer[0] == successor[0]
+
+
+def test_a_gap_makes_the_successors_answer_fewer_steps_and_none_less_exactly(trained):
+    loose, loose_searched, steps, _ = evaluated(guided(trained, tolerance=100.0), "knn")
+    strict, strict_searched, _, _ = evaluated(guided(trained, tolerance=100.0, gap=2.0), "knn")
+    assert loose_searched < strict_searched < steps
+    assert loose <= strict and strict >= 0.95
+
+
+@pytest.mark.parametrize(
+    ("engine", "message"),
+    [
+        (Engine(guidance=1, guide_gap=2.0), "needs guidance of 2 or more"),
+        (Engine(guide_gap=2.0), "needs guidance of 2 or more"),
+        (Engine(guidance=8, guide_gap=0.5), "is below 1, which every nearest successor passes"),
+    ],
+)
+def test_a_gap_that_cannot_work_is_refused(engine, message):
+    with pytest.raises(NNPolicyError, match=message):
+        NNConfig(engine=engine)

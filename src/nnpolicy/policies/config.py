@@ -166,6 +166,16 @@ class NNConfig:
                 "guide_ef starts the searches of successor-guided search; set guidance above 0 "
                 "too, or leave guide_ef 0"
             )
+        if self.engine.guide_gap > 0 and self.engine.guidance < 2:
+            problems.append(
+                "guide_gap sets the nearest successor against the next nearest, so it needs "
+                "guidance of 2 or more; raise guidance, or leave guide_gap 0"
+            )
+        if 0 < self.engine.guide_gap < 1:
+            problems.append(
+                f"guide_gap {self.engine.guide_gap} is below 1, which every nearest successor "
+                "passes (the next nearest is never nearer); use 1 or more, or 0 for no such test"
+            )
         if nn1 is not None and nn1.replan_drift is not None:
             judged = [flag for flag in ("choose", "prune_unreliable") if _changed(nn1, flag)]
             if judged:

@@ -5,9 +5,11 @@ the same stored episode) of this step's: on evaluation episodes with exact searc
 Sparse Reacher's steps and 89% of Sparse Double Pendulum's. So a guided step first scores, in
 the key space, the successors of the previous step's ``guidance`` nearest histories, and
 takes the nearest of them when its distance is at most ``1 + guide_tolerance`` times the
-previous step's nearest distance; any other row searches the index, and its ``guidance``
+previous step's nearest distance and, with ``guide_gap``, the next nearest successor lies at
+least ``guide_gap`` times as far; any other row searches the index, and its ``guidance``
 nearest become the next step's candidates. The test is a bet, not a bound: how often its
-answer is the exact nearest history is measured (``benchmarks/guided_search.py``). With
+answer is the exact nearest history is measured (``benchmarks/guided_search.py``,
+``benchmarks/started_search.py``). With
 ``guide_ef``, a row that searches begins the graph's search at its successors
 (``knn_from``), which needs fewer candidates for the same recall
 (``benchmarks/started_search.py``).
@@ -73,7 +75,12 @@ def nearest(policy: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
         candidates = candidates.reshape(len(have), k)
         order = np.argsort(distances, axis=1, kind="stable")
         best = np.take_along_axis(distances, order[:, :1], axis=1)[:, 0]
-        ok = best <= (1.0 + policy.config.engine.guide_tolerance) * guide[have, k]
+        engine = policy.config.engine
+        ok = best <= (1.0 + engine.guide_tolerance) * guide[have, k]
+        if engine.guide_gap > 0:
+            # the nearest successor must stand out from the next nearest
+            second = np.take_along_axis(distances, order[:, 1:2], axis=1)[:, 0]
+            ok &= second >= engine.guide_gap * best
         if ok.any():
             rows = have[ok]
             answer[rows] = np.take_along_axis(candidates[ok], order[ok, :1], axis=1)[:, 0]

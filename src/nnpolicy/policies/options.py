@@ -316,7 +316,8 @@ class Engine:
         "0: a step first scores the successors (the next tuple of the same stored episode) of "
         "the previous step's k nearest histories, and takes the nearest of them when its "
         "distance is at most (1 + guide_tolerance) times the previous step's nearest distance; "
-        "otherwise it searches the index. Not with neighbours above 1.",
+        "otherwise it searches the index (with guide_gap, also when the next nearest successor "
+        "is not guide_gap times as far). Not with neighbours above 1.",
         Field("int", minimum=0, maximum=1_000),
     )
     guide_tolerance: float = option(
@@ -325,6 +326,13 @@ class Engine:
         "successor may lie and still be taken (0: no further; -1: only at distance 0, so that "
         "every other step searches the index).",
         Field("float", minimum=-1.0, maximum=100.0),
+    )
+    guide_gap: float = option(
+        0.0,
+        "guidance above 1: a successor is taken only when the next nearest successor lies at "
+        "least this many times as far, as well as within guide_tolerance (a guide_tolerance of "
+        "100 leaves the gap alone to decide). 0: no such test.",
+        Field("float", minimum=0.0, maximum=100.0),
     )
     guide_ef: int = option(
         0,
