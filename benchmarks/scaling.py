@@ -177,10 +177,12 @@ def guided_label(guidance: int, tolerance: float, ef: int, gap: float = 0.0) -> 
     """
     if ef and tolerance <= -1:
         return f"begun at the successors (K {guidance}, E {ef})"
-    gap_part = f", G {gap:g}" if gap else ""
-    return f"successor-guided (K {guidance}, T {tolerance:g}{gap_part}" + (
-        f", E {ef})" if ef else ")"
-    )
+    settings = [f"K {guidance}", f"T {tolerance:g}"]
+    if gap:
+        settings.append(f"G {gap:g}")
+    if ef:
+        settings.append(f"E {ef}")
+    return f"successor-guided ({', '.join(settings)})"
 
 
 def plot(rows: list[dict[str, Any]], path: str, guided_name: str = "") -> None:
