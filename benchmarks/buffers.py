@@ -24,6 +24,7 @@ import faiss
 import numpy as np
 
 import nnpolicy  # noqa: F401  registers the tasks
+from nnpolicy.errors import NNPolicyError
 from nnpolicy.index import FlatIndex
 from nnpolicy.policies import NN2, NNConfig, NNPolicy, state_histories
 from nnpolicy.rollout import streams
@@ -223,15 +224,15 @@ def add_guidance_options(parser: argparse.ArgumentParser, guidance_help: str) ->
 
 
 def check_guidance(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
-    """Refuse, in one line, a guidance setting that ``guided`` cannot apply."""
-    if args.guidance < 0 or args.guide_ef < 0 or args.guide_tolerance < -1:
-        parser.error(
-            "--guidance and --guide-ef take numbers of at least 0, --guide-tolerance of at least -1"
+    """Refuse, in one line and in ``nnpolicy train``'s words, a guidance setting that a run's
+    config would refuse (``NNConfig`` holds the rules).
+    """
+    try:
+        NNConfig().with_options(
+            guidance=args.guidance,
+            guide_tolerance=args.guide_tolerance,
+            guide_ef=args.guide_ef,
+            guide_gap=args.guide_gap,
         )
-    if args.guide_ef and not args.guidance:
-        parser.error("--guide-ef begins the search at the successors: give --guidance K too")
-    if args.guide_gap and (args.guidance < 2 or args.guide_gap < 1):
-        parser.error(
-            "--guide-gap sets the nearest successor against the next nearest: give a gap of at "
-            "least 1 and --guidance 2 or more"
-        )
+    except NNPolicyError as refused:
+        parser.error(str(refused))

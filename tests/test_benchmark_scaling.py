@@ -15,12 +15,12 @@ from scaling import guided_label  # noqa: E402
 @pytest.mark.parametrize(
     ("args", "named"),
     [
-        (["--guide-ef", "16"], "--guidance"),
-        (["--guidance", "8", "--guide-ef", "-1"], "--guide-ef"),
-        (["--guidance", "8", "--guide-tolerance", "-2"], "--guide-tolerance"),
+        (["--guide-ef", "16"], "guidance"),
+        (["--guidance", "8", "--guide-ef", "-1"], "guide_ef"),
+        (["--guidance", "8", "--guide-tolerance", "-2"], "guide_tolerance"),
         (["--max-tuples", "10"], "--max-tuples"),
-        (["--guidance", "1", "--guide-gap", "2"], "--guide-gap"),
-        (["--guidance", "8", "--guide-gap", "0.5"], "--guide-gap"),
+        (["--guidance", "1", "--guide-gap", "2"], "guide_gap"),
+        (["--guidance", "8", "--guide-gap", "0.5"], "guide_gap"),
     ],
 )
 def test_bad_arguments_are_refused_in_one_line(args, named):

@@ -65,9 +65,9 @@ def test_without_own_only_the_others_are_evaluated_and_each_run_is_saved(tmp_pat
     ("args", "named"),
     [
         (["--episodes", "0"], "--episodes"),
-        (["--guide-ef", "-1"], "--guide-ef"),
-        (["--guide-ef", "16"], "--guidance"),
-        (["--guide-gap", "2"], "--guide-gap"),
+        (["--guide-ef", "-1"], "guide_ef"),
+        (["--guide-ef", "16"], "guidance"),
+        (["--guide-gap", "2"], "guide_gap"),
         (["--kinds", "hnsw"], "--kinds"),
     ],
 )
