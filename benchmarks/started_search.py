@@ -25,8 +25,9 @@ candidates); every step begun at the successors of the previous step's 8 nearest
 taken at tolerance -0.1 or 0, the other steps begun at them with 16; and successors taken at
 tolerance -0.1, the other steps begun at them with 24; and the nearest successor taken
 where the next nearest lies at least 2 or 2.5 times as far (``--guide-gap``, tolerance 100:
-the gap alone decides), the other steps begun at them with 24. ``--settings`` measures only
-the settings of those numbers (1 to 8, in the order above). Each row also goes to stderr (to
+the gap alone decides), the other steps begun at them with 24; and the same at a gap of 2.25,
+and at a gap of 2 with a tolerance of 0.5 as well. ``--settings`` measures only the settings of
+those numbers (1 to 10, in the order above). Each row also goes to stderr (to
 stdout without --json) as soon as it is measured.
 """
 
@@ -55,6 +56,8 @@ SETTINGS: tuple[tuple[str, int, float, int, float], ...] = (
     ("successors at tolerance -0.1, else begun there with 24", 8, -0.1, 24, 0.0),
     ("successors at gap 2, else begun there with 24", 8, 100.0, 24, 2.0),
     ("successors at gap 2.5, else begun there with 24", 8, 100.0, 24, 2.5),
+    ("successors at gap 2.25, else begun there with 24", 8, 100.0, 24, 2.25),
+    ("successors at gap 2 and tolerance 0.5, else begun there with 24", 8, 0.5, 24, 2.0),
 )
 """(name, guidance K, tolerance T, guide_ef E, guide_gap G) of each setting measured."""
 REPEATS = 3
