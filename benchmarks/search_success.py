@@ -4,7 +4,7 @@ and exactly.
 
 Usage: python benchmarks/search_success.py RUN [RUN ...] [--kinds hnsw,ivf,exact]
        [--guidance K [--guide-tolerance T] [--guide-ef E]] [--episodes N] [--without-own]
-       [--exact-from FILE] [--json] [--save FILE]
+       [--exact-from FILE [--remeasure]] [--json] [--save FILE]
 
 Each RUN is a run folder (``nnpolicy train`` or ``nnpolicy reproduce``'s) whose checkpoint holds
 a trained policy, one per seed, for example the full reproduction's Half-Cheetah NN-2 runs:
@@ -30,7 +30,10 @@ and a success rate or mean return that differs from the file's refuses the file:
 gives the same answers again on the same keys and episodes, but its distances differ in the
 last bits between one thread and two (docs/speed.md, "Exact search on one thread"), so a file
 made on another thread count may not be reproduced. The summary's exact seconds are then the
-earlier run's.
+earlier run's. With ``--remeasure``, a run that holds other keys than the file says (or was
+evaluated there on other episodes) is evaluated exactly again instead of refusing the file, with
+a line on stderr; the output's ``exact_measured_again`` names those runs, and the run evaluated
+again to check the file is the smallest of the others.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -144,13 +148,11 @@ def reused_exact(
     if earlier["keys"] != len(policy.index) or earlier["episodes"] != asked:
         raise ValueError(
             f"--exact-from measured {run} on {earlier['keys']} keys and {earlier['episodes']} "
-            f"episodes; it now holds {len(policy.index)} keys, evaluated on {asked}: measure "
-            "exact search again"
+            f"episodes; it now holds {len(policy.index)} keys, evaluated on {asked}"
         )
     if earlier["keys_sha256"] is not None and earlier["keys_sha256"] != keys_sha256(policy):
         raise ValueError(
-            f"--exact-from measured {run} on other keys than it holds now (keys_sha256 differs): "
-            "measure exact search again"
+            f"--exact-from measured {run} on other keys than it holds now (keys_sha256 differs)"
         )
     return {key: value for key, value in earlier.items() if key not in ("keys", "keys_sha256")}
 
@@ -180,20 +182,26 @@ def check_earlier(
     parser: argparse.ArgumentParser, args: argparse.Namespace, earlier: dict[str, dict[str, Any]]
 ) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
     """Check every run against ``earlier`` (``reused_exact``), then evaluate the run with the
-    fewest keys exactly again; refuse the file, in one line, where anything differs. Returns
-    each run's exact row to reuse, and what that evaluation measured.
+    fewest keys exactly again; refuse the file, in one line, where anything differs (with
+    ``--remeasure``, a run that differs is left out of the returned rows, to be measured again).
+    Returns each run's exact row to reuse, and what that evaluation measured.
     """
-    smallest = min(args.runs, key=lambda run: earlier[str(run)]["keys"])
     reused = {}
+    smallest: tuple[int, Path, NNPolicy] | None = None
     for run in args.runs:
+        policy = NNPolicy.load(run / CHECKPOINT)
         try:
-            policy = NNPolicy.load(run / CHECKPOINT)
             reused[str(run)] = reused_exact(policy, run, earlier[str(run)], args.episodes)
         except ValueError as error:
-            parser.error(str(error))
-        if run == smallest:
-            evaluated_again = policy
-    run = smallest
+            if not args.remeasure:
+                parser.error(f"{error}: measure exact search again, or give --remeasure")
+            print(f"{error}: measuring it exactly again (--remeasure)", file=sys.stderr)
+            continue
+        if smallest is None or earlier[str(run)]["keys"] < smallest[0]:
+            smallest = (earlier[str(run)]["keys"], run, policy)
+    if smallest is None:
+        return reused, {}
+    _, run, evaluated_again = smallest
     before = earlier[str(run)]
     now = evaluate_with(evaluated_again, "exact", args.episodes)
     if (now["success_rate"], now["return_mean"]) != (before["success_rate"], before["return_mean"]):
@@ -221,6 +229,11 @@ def main() -> None:
     parser.add_argument(
         "--exact-from", type=Path, help="exact search's numbers from an earlier --json or --save"
     )
+    parser.add_argument(
+        "--remeasure",
+        action="store_true",
+        help="with --exact-from: measure exact search again on a run the file does not fit",
+    )
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--save", type=Path, help="write each run's numbers here as it ends")
     args = parser.parse_args()
@@ -230,6 +243,11 @@ def main() -> None:
         parser.error(f"--kinds takes {', '.join(INDEX_KINDS)} and must include exact")
     measured = [kind for kind in kinds if kind != "exact" or args.exact_from is None]
     check_guidance(parser, args)
+    if args.remeasure and args.exact_from is None:
+        parser.error(
+            "--remeasure measures again the runs an --exact-from file does not fit: "
+            "give --exact-from"
+        )
     if args.episodes is not None and args.episodes < 1:
         parser.error("--episodes takes a number of at least 1 (or leave it out: the config's)")
     missing = [str(run) for run in args.runs if not (run / CHECKPOINT).exists()]
@@ -256,7 +274,8 @@ def main() -> None:
                 "keys": len(policy.index),
                 "keys_sha256": keys_sha256(policy),
             }
-            if earlier:
+            again = bool(earlier) and str(run) not in reused
+            if earlier and not again:
                 row["exact"] = reused[str(run)]
             if not args.without_own:
                 row["own"] = evaluate_with(policy, None, args.episodes)
@@ -269,7 +288,7 @@ def main() -> None:
                     args.episodes,
                     args.guide_gap,
                 )
-            for kind in measured:
+            for kind in [*measured, "exact"] if again else measured:
                 row[kind] = evaluate_with(policy, kind, args.episodes)
             per_run.append(row)
             if args.save is not None:
@@ -279,7 +298,11 @@ def main() -> None:
     if args.episodes:
         out["episodes"] = args.episodes
     if args.exact_from is not None:
-        out.update(exact_from=str(args.exact_from), exact_checked=checked)
+        out.update(
+            exact_from=str(args.exact_from),
+            exact_checked=checked,
+            exact_measured_again=[str(run) for run in args.runs if str(run) not in reused],
+        )
     if args.guidance:
         guidance: dict[str, float] = {"k": args.guidance, "tolerance": args.guide_tolerance}
         if args.guide_ef:

@@ -176,6 +176,44 @@ def test_other_keys_in_a_run_that_is_not_evaluated_again_are_refused(measured, t
     assert ran.returncode == 2 and "keys_sha256" in ran.stderr.splitlines()[-1], ran.stderr
 
 
+def test_remeasure_measures_exact_search_again_on_a_run_the_file_does_not_fit(measured, tmp_path):
+    folders, saved = measured
+    rows = json.loads(saved.read_text())["runs"]
+    unfit = max(range(2), key=lambda i: rows[i]["keys"])
+    other = rewrite(saved, tmp_path, lambda row: row.update(keys=row["keys"] + 1), unfit)
+    ran = run(*folders, "--kinds", "exact", "--episodes", "5", "--exact-from", other)
+    assert ran.returncode == 2 and "give --remeasure" in ran.stderr.splitlines()[-1]
+    ran = run(
+        *folders,
+        "--kinds",
+        "exact",
+        "--without-own",
+        "--episodes",
+        "5",
+        "--exact-from",
+        other,
+        "--remeasure",
+        "--json",
+    )
+    assert ran.returncode == 0, ran.stderr
+    assert "measuring it exactly again" in ran.stderr
+    out = json.loads(ran.stdout)
+    assert out["exact_measured_again"] == [rows[unfit]["run"]]
+    assert out["exact_checked"]["run"] == rows[1 - unfit]["run"]
+    # measured again on the same keys and episodes, exact search gives the file's numbers
+    again = out["runs"][unfit]["exact"]
+    assert (again["success_rate"], again["return_mean"]) == (
+        rows[unfit]["exact"]["success_rate"],
+        rows[unfit]["exact"]["return_mean"],
+    )
+
+
+def test_remeasure_needs_an_earlier_file(measured):
+    folders, _ = measured
+    ran = run(folders[0], "--remeasure")
+    assert ran.returncode == 2 and "--exact-from" in ran.stderr.splitlines()[-1]
+
+
 def test_saving_over_the_file_read_is_refused(measured):
     folders, saved = measured
     before = saved.read_text()
