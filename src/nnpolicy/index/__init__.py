@@ -13,6 +13,9 @@ from nnpolicy.index.approximate import (
 from nnpolicy.index.base import NeighbourIndex
 from nnpolicy.index.exact import BruteForceIndex, FlatIndex
 from nnpolicy.index.graph import HNSWIndex
+from nnpolicy.index.simd import hold_level
+
+hold_level()  # before any search: the same answers on any host
 
 INDEX_KINDS = ("auto", "auto-ivf", "exact", "ivf", "hnsw", "bruteforce")
 
