@@ -1,12 +1,12 @@
-"""faiss's vector instructions, held at one level so that a seed gives the same run on any host.
+"""faiss's vector instructions, held at AVX2, so that a run does not follow the host's AVX-512.
 
-faiss picks its kernels at run time from the CPU's instruction sets. Its AVX-512 and AVX2
-kernels sum a distance in another order, so their float32 distances differ in the last bits,
-and at a near tie NN-2's nearest history differs: measured, the fingerprint's Sparse Double
-Pendulum NN-2 run (``tests/test_fingerprint.py``) parted at its second iteration on a host
-with AVX-512, and matched bit for bit with faiss held at AVX2. Every x86-64 host of the last
-decade has AVX2, so it is the level held. A ``FAISS_SIMD_LEVEL`` set in the environment is
-faiss's own choice and is left as it is.
+faiss picks its kernels at run time from the CPU's instruction sets, and its AVX-512 and AVX2
+kernels' float32 distances can differ in the last bits; at a near tie NN-2's nearest history
+then differs. Measured: the fingerprint's Sparse Double Pendulum NN-2 run
+(``tests/test_fingerprint.py``) parted at its second iteration on a host with AVX-512, and
+matched bit for bit with faiss held at AVX2. Every x86-64 host of the last decade has AVX2, so
+it is the level held. A ``FAISS_SIMD_LEVEL`` set in the environment is faiss's own choice and
+is left as it is.
 """
 
 from __future__ import annotations
