@@ -3,8 +3,8 @@ evaluation episodes, searched with their own index, with each other backend over
 and exactly.
 
 Usage: python benchmarks/search_success.py RUN [RUN ...] [--kinds hnsw,ivf,exact]
-       [--guidance K [--guide-tolerance T] [--guide-ef E]] [--episodes N] [--without-own]
-       [--exact-from FILE [--remeasure]] [--json] [--save FILE]
+       [--guidance K [--guide-tolerance T] [--guide-ef E] [--guide-gap G]] [--episodes N]
+       [--without-own] [--exact-from FILE [--remeasure]] [--json] [--save FILE]
 
 Each RUN is a run folder (``nnpolicy train`` or ``nnpolicy reproduce``'s) whose checkpoint holds
 a trained policy, one per seed, for example the full reproduction's Half-Cheetah NN-2 runs:
@@ -189,7 +189,10 @@ def check_earlier(
     reused = {}
     smallest: tuple[int, Path, NNPolicy] | None = None
     for run in args.runs:
-        policy = NNPolicy.load(run / CHECKPOINT)
+        try:
+            policy = NNPolicy.load(run / CHECKPOINT)
+        except ValueError as error:
+            parser.error(str(error))
         try:
             reused[str(run)] = reused_exact(policy, run, earlier[str(run)], args.episodes)
         except ValueError as error:
@@ -288,7 +291,7 @@ def main() -> None:
                     args.episodes,
                     args.guide_gap,
                 )
-            for kind in [*measured, "exact"] if again else measured:
+            for kind in kinds if again else measured:
                 row[kind] = evaluate_with(policy, kind, args.episodes)
             per_run.append(row)
             if args.save is not None:

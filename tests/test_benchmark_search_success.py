@@ -214,6 +214,18 @@ def test_remeasure_needs_an_earlier_file(measured):
     assert ran.returncode == 2 and "--exact-from" in ran.stderr.splitlines()[-1]
 
 
+def test_a_checkpoint_that_does_not_load_is_refused_in_one_line_with_an_earlier_file(
+    measured, tmp_path
+):
+    folders, saved = measured
+    broken = tmp_path / "broken"
+    (broken / CHECKPOINT).mkdir(parents=True)
+    other = rewrite(saved, tmp_path, lambda row: row.update(run=str(broken)))
+    ran = run(broken, "--kinds", "exact", "--exact-from", other, "--remeasure")
+    assert ran.returncode == 2 and "policy.json" in ran.stderr.splitlines()[-1], ran.stderr
+    assert "Traceback" not in ran.stderr
+
+
 def test_saving_over_the_file_read_is_refused(measured):
     folders, saved = measured
     before = saved.read_text()
