@@ -15,7 +15,7 @@ from nnpolicy.index.exact import BruteForceIndex, FlatIndex
 from nnpolicy.index.graph import HNSWIndex
 from nnpolicy.index.simd import hold_level
 
-hold_level()  # before any search: the same answers on any host
+hold_level()  # before any search: the same answers with or without AVX-512
 
 INDEX_KINDS = ("auto", "auto-ivf", "exact", "ivf", "hnsw", "bruteforce")
 
