@@ -15,7 +15,7 @@ import json
 import os
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -24,7 +24,10 @@ import faiss
 import numpy as np
 
 import nnpolicy  # noqa: F401  registers the tasks
+from nnpolicy.analysis.stats import RATE, final_value, mean_ci
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments.paper_runs import RunRequest
+from nnpolicy.experiments.run_folder import read_metrics, without_clocks
 from nnpolicy.index import FlatIndex
 from nnpolicy.policies import NN2, NNConfig, NNPolicy, state_histories
 from nnpolicy.rollout import streams
@@ -52,6 +55,22 @@ def random_episodes(policy: NNPolicy, count: int, iteration: int) -> list[Episod
         policy.index = saved
 
 
+def guided_config(
+    config: NNConfig,
+    guidance: int | None,
+    tolerance: float = 0.0,
+    ef: int = 0,
+    gap: float = 0.0,
+) -> NNConfig:
+    """``config`` with the guidance ``--guidance K --guide-tolerance T --guide-ef E --guide-gap
+    G`` in place of its own (``guidance`` 0: every step searches; None: the default).
+    """
+    engine = replace(
+        config.engine, guidance=guidance, guide_tolerance=tolerance, guide_ef=ef, guide_gap=gap
+    )
+    return replace(config, engine=engine)
+
+
 @contextlib.contextmanager
 def guided(
     policy: NNPolicy, guidance: int, tolerance: float, ef: int = 0, gap: float = 0.0
@@ -64,12 +83,7 @@ def guided(
     policy's own configuration and index are put back after.
     """
     config, index = policy.config, policy.index
-    policy.config = replace(
-        config,
-        engine=replace(
-            config.engine, guidance=guidance, guide_tolerance=tolerance, guide_ef=ef, guide_gap=gap
-        ),
-    )
+    policy.config = guided_config(config, guidance, tolerance, ef, gap)
     searched = [0]
     knn, knn_from = index.knn, index.knn_from
     counting = threading.Lock()  # the streams of a batch search side by side
@@ -108,10 +122,12 @@ def one_stream() -> Iterator[None]:
         streams.stream_count = count
 
 
-def cheetah_nn2(index: str = "auto") -> NN2:
-    """NN-2 on Sparse Half-Cheetah with short episodes, in batches of 100, seed 0."""
+def cheetah_nn2(index: str = "auto", guidance: int | None = None) -> NN2:
+    """NN-2 on Sparse Half-Cheetah with short episodes, in batches of 100, seed 0 (``guidance``
+    0: every step searches the index; None: the default, guided on the graph).
+    """
     config = NNConfig().with_options(
-        batch_episodes=100, seed=0, max_episode_steps=EPISODE_STEPS, index=index
+        batch_episodes=100, seed=0, max_episode_steps=EPISODE_STEPS, index=index, guidance=guidance
     )
     return NN2(CHEETAH, config)
 
@@ -211,6 +227,105 @@ def rerun_parser(doc: str, runs: str) -> argparse.ArgumentParser:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
+
+
+def retrained_by_variant(
+    requests: list[RunRequest], out: Path, kinds: Iterable[str]
+) -> Iterator[tuple[str, list[RunRequest], dict[str, Any]]]:
+    """Per variant (``task/variant``) of the retrained ``requests``: its requests, and for each
+    way trained (``out/<kind>/<run>``) its runs' metrics (``rows``), final success (``finals``)
+    and summed wall time (``seconds``), by kind.
+    """
+    variants: dict[str, list[RunRequest]] = {}
+    for request in requests:
+        variants.setdefault(f"{request.task}/{request.variant}", []).append(request)
+    for name, group in variants.items():
+        rows = {kind: [read_metrics(out / kind / r.name) for r in group] for kind in kinds}
+        yield (
+            name,
+            group,
+            {
+                "rows": rows,
+                "finals": {
+                    kind: [final_value(run, "eval_success_rate") for run in runs]
+                    for kind, runs in rows.items()
+                },
+                "seconds": {
+                    kind: sum(row["wall_time_s"] for run in runs for row in run)
+                    for kind, runs in rows.items()
+                },
+            },
+        )
+
+
+def largest_differences(
+    runs: list[list[dict[str, float]]], committed: list[list[dict[str, float]]]
+) -> dict[str, float]:
+    """Per metric column, the largest difference between a rerun and its committed run, over
+    every iteration and seed (only the columns that differ somewhere).
+    """
+    largest: dict[str, float] = {}
+    for run, original in zip(runs, committed, strict=True):
+        for row, old in zip(without_clocks(run), without_clocks(original), strict=True):
+            for column, value in row.items():
+                gap = abs(value - old[column])
+                if gap > largest.get(column, 0.0):
+                    largest[column] = gap
+    return largest
+
+
+def compared(
+    base: str,
+    other: str,
+    retrained: dict[str, Any],
+    committed: list[list[dict[str, float]]],
+    checked: str | None = None,
+) -> dict[str, Any]:
+    """Two ways of one variant (``retrained_by_variant``'s numbers), the ``checked`` one (default
+    ``base``) also against the ``committed`` runs: each way's final success with its 95%
+    t-interval, ``other`` minus ``base`` paired by seed, their summed wall times and its ratio,
+    and whether ``checked`` reproduced the committed runs (wall time aside; if not, the largest
+    difference per metric column).
+    """
+    finals, seconds, rows = retrained["finals"], retrained["seconds"], retrained["rows"]
+    checked = checked or base
+    return {
+        f"{base}_success": mean_ci(finals[base], bounds=RATE),
+        f"{other}_success": mean_ci(finals[other], bounds=RATE),
+        f"{other}_minus_{base}": mean_ci(np.subtract(finals[other], finals[base])),
+        f"{base}_wall_s": seconds[base],
+        f"{other}_wall_s": seconds[other],
+        f"{other}_over_{base}_wall": seconds[other] / seconds[base],
+        "committed_way": checked,
+        f"{checked}_matches_committed": all(
+            without_clocks(a) == without_clocks(c)
+            for a, c in zip(rows[checked], committed, strict=True)
+        ),
+        f"{checked}_largest_differences_from_committed": largest_differences(
+            rows[checked], committed
+        ),
+    }
+
+
+def print_compared(
+    summary: dict[str, Any], base: str, other: str, sweep: Path, as_json: bool
+) -> None:
+    """``summary`` (per variant, ``compared``'s keys among them) as one JSON object, or a line
+    per variant.
+    """
+    if as_json:
+        print(json.dumps({"sweep": str(sweep), "variants": summary}, indent=1))
+        return
+    for name, row in summary.items():
+        diff = row[f"{other}_minus_{base}"]
+        way = row["committed_way"]
+        print(
+            f"{name}: {base} {row[f'{base}_success'][0]:.3f}, {other} "
+            f"{row[f'{other}_success'][0]:.3f}, {other} - {base} {diff[0]:+.3f} "
+            f"[{diff[1]:+.3f}, {diff[2]:+.3f}]; wall {row[f'{base}_wall_s']:.0f} s / "
+            f"{row[f'{other}_wall_s']:.0f} s ({row[f'{other}_over_{base}_wall']:.2f}); "
+            f"committed reproduced by {way}: {row[f'{way}_matches_committed']}"
+        )
 
 
 def add_guidance_options(parser: argparse.ArgumentParser, guidance_help: str) -> None:

@@ -30,14 +30,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from buffers import rerun_parser
-from nnpolicy.analysis.stats import RATE, final_value, mean_ci
+from buffers import compared, print_compared, rerun_parser, retrained_by_variant
+from nnpolicy.analysis.stats import mean_ci
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import backends
 from nnpolicy.experiments.paper_runs import RunRequest
-from nnpolicy.experiments.run_folder import read_metrics, without_clocks
+from nnpolicy.experiments.run_folder import read_metrics
 
 KINDS = ("auto", "graph")
 
@@ -72,51 +70,15 @@ def auto_requests(sweep: Path, patterns: list[str]) -> list[RunRequest]:
     return chosen
 
 
-def largest_differences(
-    runs: list[list[dict[str, float]]], committed: list[list[dict[str, float]]]
-) -> dict[str, float]:
-    """Per metric column, the largest difference between a rerun and its committed run, over
-    every iteration and seed (only the columns that differ somewhere).
-    """
-    largest: dict[str, float] = {}
-    for run, original in zip(runs, committed, strict=True):
-        for row, old in zip(without_clocks(run), without_clocks(original), strict=True):
-            for column, value in row.items():
-                gap = abs(value - old[column])
-                if gap > largest.get(column, 0.0):
-                    largest[column] = gap
-    return largest
-
-
 def summarise(requests: list[RunRequest], sweep: Path, out: Path) -> dict[str, Any]:
     """Per variant: success and wall time of both indexes, paired by seed."""
-    variants: dict[str, list[RunRequest]] = {}
-    for request in requests:
-        variants.setdefault(f"{request.task}/{request.variant}", []).append(request)
     summary: dict[str, Any] = {}
-    for name, group in variants.items():
-        rows = {kind: [read_metrics(out / kind / r.name) for r in group] for kind in KINDS}
+    for name, group, retrained in retrained_by_variant(requests, out, KINDS):
         committed = [read_metrics(sweep / "runs" / r.name) for r in group]
-        finals = {
-            kind: [final_value(run, "eval_success_rate") for run in rows[kind]] for kind in KINDS
-        }
-        seconds = {
-            kind: sum(row["wall_time_s"] for run in rows[kind] for row in run) for kind in KINDS
-        }
         summary[name] = {
             "seeds": len(group),
-            "tuples_at_end": [int(run[-1]["buffer_size"]) for run in rows["graph"]],
-            "auto_success": mean_ci(finals["auto"], bounds=RATE),
-            "graph_success": mean_ci(finals["graph"], bounds=RATE),
-            "graph_minus_auto": mean_ci(np.subtract(finals["graph"], finals["auto"])),
-            "auto_wall_s": seconds["auto"],
-            "graph_wall_s": seconds["graph"],
-            "graph_over_auto_wall": seconds["graph"] / seconds["auto"],
-            "auto_matches_committed": all(
-                without_clocks(a) == without_clocks(c)
-                for a, c in zip(rows["auto"], committed, strict=True)
-            ),
-            "auto_largest_differences_from_committed": largest_differences(rows["auto"], committed),
+            "tuples_at_end": [int(run[-1]["buffer_size"]) for run in retrained["rows"]["graph"]],
+            **compared("auto", "graph", retrained, committed),
         }
         sticky = {kind: [sticky_success(out / kind / r.name) for r in group] for kind in KINDS}
         if all(sticky["auto"]):
@@ -155,18 +117,7 @@ def main() -> None:
         on_done=lambda item: print(f"done {item[1]}/{item[0].name}", file=sys.stderr),
     )
     summary = summarise(requests, args.sweep, args.out)
-    if args.json:
-        print(json.dumps({"sweep": str(args.sweep), "variants": summary}, indent=1))
-        return
-    for name, row in summary.items():
-        print(
-            f"{name}: auto {row['auto_success'][0]:.3f}, graph {row['graph_success'][0]:.3f}, "
-            f"graph - auto {row['graph_minus_auto'][0]:+.3f} "
-            f"[{row['graph_minus_auto'][1]:+.3f}, {row['graph_minus_auto'][2]:+.3f}]; wall "
-            f"{row['auto_wall_s']:.0f} s / {row['graph_wall_s']:.0f} s "
-            f"({row['graph_over_auto_wall']:.2f}); committed reproduced: "
-            f"{row['auto_matches_committed']}"
-        )
+    print_compared(summary, "auto", "graph", args.sweep, args.json)
 
 
 if __name__ == "__main__":

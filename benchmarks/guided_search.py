@@ -31,8 +31,10 @@ def measure(policy: NNPolicy, guidance: int, tolerance: float, episodes: int) ->
     tally = ExactTally(policy, 1e-12)
     original = guided_search.nearest
 
-    def counted(policy_: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
-        answer = original(policy_, queries, guide)
+    def counted(
+        policy_: NN2, queries: np.ndarray, guide: np.ndarray, setting: guided_search.Guide
+    ) -> np.ndarray:
+        answer = original(policy_, queries, guide, setting)
         tally.add(queries, answer)
         return answer
 

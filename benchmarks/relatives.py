@@ -16,7 +16,8 @@ step (a batch of 100 a step), are the workload every design answers:
                        on every core
   ours-default         the index --index names (default ``auto``: exact below 10,000 keys,
                        the inverted file above, the graph once its recall is below 0.99;
-                       ``auto-ivf`` keeps the inverted file), as the policy grew it
+                       ``auto-ivf`` keeps the inverted file), as the policy grew it, every
+                       step searching it (``--guidance 0``; the workload is met so too)
   ours-hnsw            ``--index hnsw``, the graph
   ours-hnsw-guided     the graph under successor-guided search (``--guidance 8
                        --guide-tolerance 0.1``), the steps answered in order so that each
@@ -32,7 +33,7 @@ step (a batch of 100 a step), are the workload every design answers:
   ours-hnsw-gap        the nearest successor taken where the next nearest lies at least 2.5
                        times as far, the other steps' search begun at the successors with 24
                        candidates (``--guidance 8 --guide-tolerance 100 --guide-gap 2.5
-                       --guide-ef 24``)
+                       --guide-ef 24``: NN-2's default on the graph)
 
 For each: microseconds of search per step (a batch's time over its 100 queries, over as many
 steps as fit in --seconds, at least 2), microseconds of insertion per stored tuple (adding
@@ -222,8 +223,10 @@ def _stepping(policy: NN2) -> Answer:
     """Guided search answering the workload's steps in order, from one guidance state, so that
     each step's candidates are the previous step's successors.
     """
-    guide = guided_search.fresh_state(SIDE_BY_SIDE, policy.config.engine.guidance)
-    return lambda queries: guided_search.nearest(policy, queries, guide)
+    setting = guided_search.guide_of(policy.config)
+    assert setting is not None  # called under guided(), which sets guidance
+    guide = guided_search.fresh_state(SIDE_BY_SIDE, setting.k)
+    return lambda queries: guided_search.nearest(policy, queries, guide, setting)
 
 
 def _flat(keys: np.ndarray) -> Any:
@@ -254,7 +257,7 @@ def main() -> None:
     sizes = whole_numbers(parser, "--sizes", args.sizes, 2 * INSERTED)
     if args.seconds <= 0:
         parser.error("--seconds takes a positive number")
-    policy = cheetah_nn2(args.index)
+    policy = cheetah_nn2(args.index, guidance=0)  # the workload: every step searching
     rows, iteration = [], 100
     for size in sizes:
         iteration = fill(policy, size, iteration)

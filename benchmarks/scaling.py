@@ -6,8 +6,9 @@ Usage: python benchmarks/scaling.py [--json] [--max-tuples N] [--plot PNG] [--in
 One NN-2 buffer on Sparse Half-Cheetah (state histories of 4 observations, 68 numbers) is filled
 with real random-action episodes of 200 steps, and at each size (1e3, 1e4, ... up to
 --max-tuples, 1e7 by default) it measures:
-  collect_steps_s    NN-2 training collection (100 exploring episodes, one batched query a step;
-                     the median of 3 collections of the same episodes)
+  collect_steps_s    NN-2 training collection, every step searching the index (--guidance 0;
+                     100 exploring episodes, one batched query a step; the median of 3
+                     collections of the same episodes)
   query_ms_batch100  one batched query of 100 histories that NN-2 met acting on that buffer
   resident_mib       resident memory of the buffer and index (the process's growth since the
                      empty policy, after freed pages are returned)
@@ -71,7 +72,7 @@ def main() -> None:
     check_guidance(parser, args)
     if args.max_tuples < 1_000:
         parser.error("--max-tuples must be at least 1000, the first size measured")
-    policy = cheetah_nn2(args.index)
+    policy = cheetah_nn2(args.index, guidance=0)
     baseline = resident_bytes()
     rows: list[dict[str, Any]] = []
     size, iteration = 1_000, 100

@@ -1,6 +1,6 @@
 """Does the search backend change what a trained NN-2 achieves? The same saved policies, the same
-evaluation episodes, searched with their own index, with each other backend over the same keys,
-and exactly.
+evaluation episodes, searched with their own index (and guidance, as saved), with each other
+backend over the same keys, and exactly, every step searching (guidance 0).
 
 Usage: python benchmarks/search_success.py RUN [RUN ...] [--kinds hnsw,ivf,exact]
        [--guidance K [--guide-tolerance T] [--guide-ef E] [--guide-gap G]] [--episodes N]
@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 import nnpolicy  # noqa: F401  registers the tasks
-from buffers import add_guidance_options, check_guidance, guided
+from buffers import add_guidance_options, check_guidance, guided, guided_config
 from nnpolicy import files, threads
 from nnpolicy.analysis.stats import RATE, mean_ci
 from nnpolicy.experiments.run_folder import CHECKPOINT
@@ -64,11 +64,17 @@ def evaluate_with(
     ``episodes`` episodes (None: as many as its config evaluates).
     """
     started = time.perf_counter()
+    config = policy.config
     if kind is not None:
         policy.index = make_index(kind, policy.key_size)
         policy.rebuild_index()
+        # every step searches the index, whatever the policy's guidance
+        policy.config = guided_config(config, 0)
     built = time.perf_counter()
-    result = policy.evaluate(episodes or policy.config.eval_episodes)
+    try:
+        result = policy.evaluate(episodes or policy.config.eval_episodes)
+    finally:
+        policy.config = config
     return {
         "index": policy.index.describe(),
         "success_rate": result.success_rate,
@@ -178,6 +184,14 @@ def summarise(per_run: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]
     return summary
 
 
+def load_policy(parser: argparse.ArgumentParser, run: Path) -> NNPolicy:
+    """The run's saved policy, or a one-line refusal naming what is wrong with its checkpoint."""
+    try:
+        return NNPolicy.load(run / CHECKPOINT)
+    except ValueError as error:
+        parser.error(str(error))
+
+
 def check_earlier(
     parser: argparse.ArgumentParser, args: argparse.Namespace, earlier: dict[str, dict[str, Any]]
 ) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
@@ -189,10 +203,7 @@ def check_earlier(
     reused = {}
     smallest: tuple[int, Path, NNPolicy] | None = None
     for run in args.runs:
-        try:
-            policy = NNPolicy.load(run / CHECKPOINT)
-        except ValueError as error:
-            parser.error(str(error))
+        policy = load_policy(parser, run)
         try:
             reused[str(run)] = reused_exact(policy, run, earlier[str(run)], args.episodes)
         except ValueError as error:
@@ -271,7 +282,7 @@ def main() -> None:
             reused, checked = check_earlier(parser, args, earlier)
         per_run: list[dict[str, Any]] = []
         for run in args.runs:
-            policy = NNPolicy.load(run / CHECKPOINT)
+            policy = load_policy(parser, run)
             row: dict[str, Any] = {
                 "run": str(run),
                 "keys": len(policy.index),

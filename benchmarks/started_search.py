@@ -104,8 +104,10 @@ def recall(policy: NN2, guidance: int) -> tuple[float, int]:
     if guidance:
         original: Callable[..., np.ndarray] = guided_search.nearest
 
-        def nearest(policy_: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
-            answer = original(policy_, queries, guide)
+        def nearest(
+            policy_: NN2, queries: np.ndarray, guide: np.ndarray, setting: guided_search.Guide
+        ) -> np.ndarray:
+            answer = original(policy_, queries, guide, setting)
             check(queries, answer)
             return answer
 

@@ -5,12 +5,12 @@ Usage: python benchmarks/stream_width.py [--tuples 100000] [--widths 2,4,6,8,10,
        [--json]
 
 For each task (Sparse Half-Cheetah, stepped by MuJoCo's batch with Python's lock released; Sparse
-Double Pendulum, stepped through Gymnasium in Python), one NN-2 buffer on the graph (``--index
-hnsw``) is filled with real random-action episodes of 200 steps to ``--tuples``. Then, for each
-batch width W, the same 100 evaluation episodes (noise off, so the buffer stays as it is) are
-run in batches of W, in turns: in one stream, and cut into as many streams as this run's share
-of the cores (``nnpolicy.rollout.streams``, whatever its floors say). Prints a row per task and
-width:
+Double Pendulum, stepped through Gymnasium in Python), one NN-2 buffer on the graph (``--index hnsw
+--guidance 0``: every step searches it) is filled with real random-action episodes of 200 steps to
+``--tuples``. Then, for each batch width W, the same 100 evaluation episodes (noise off, so the
+buffer stays as it is) are run in batches of W, in turns: in one stream, and cut into as many
+streams as this run's share of the cores (``nnpolicy.rollout.streams``, whatever its floors
+say). Prints a row per task and width:
   steps_s_one_stream / steps_s_streams   episode steps a second (the median of 3 collections)
   streams_over_one_stream                the gain of streams at that width (above 1: faster)
   stream_width                           episodes in each stream (the narrowest)
@@ -99,7 +99,11 @@ def main() -> None:
     rows: list[dict[str, Any]] = []
     for task in TASKS:
         config = NNConfig().with_options(
-            seed=0, max_episode_steps=EPISODE_STEPS, index="hnsw", batch_episodes=EPISODES
+            seed=0,
+            max_episode_steps=EPISODE_STEPS,
+            index="hnsw",
+            guidance=0,
+            batch_episodes=EPISODES,
         )
         policy = NN2(task, config)
         fill(policy, args.tuples)

@@ -25,7 +25,9 @@ Prints a table (or, with --json, one JSON object) with:
 Stored tuples are real: state histories of random-action Half-Cheetah episodes. NN-2 searches
 with --index (default auto: exact below 10,000 tuples, the inverted file above, the graph once
 a build measures the inverted file's recall below 0.99; auto-ivf: the inverted file whatever its
-recall; hnsw: the graph from the first tuple).
+recall; hnsw: the graph from the first tuple), every step searching it (--guidance 0, so that
+the recall is that of the search that gave the speed; NN-2's default, successor-guided on the
+graph, is measured with its recall by started_search.py).
 """
 
 from __future__ import annotations
@@ -98,7 +100,7 @@ def main() -> None:
     out["nn1_collect_steps_s"] = collect_rate(nn1, 100, 1)
     out["nn1_over_rollout_limit"] = out["nn1_collect_steps_s"] / out["rollout_limit_steps_s"]
 
-    nn2 = cheetah_nn2(args.index)
+    nn2 = cheetah_nn2(args.index, guidance=0)
     before = resident_bytes()
     sizes = (10_000, 100_000) if args.quick else (10_000, 100_000, 1_000_000)
     filler = 100

@@ -106,7 +106,8 @@ OPTION_RUNS: dict[str, tuple[str, str, dict[str, Any]]] = {
     "nn2/gymnasium": (CARTPOLE, "nn2", {"simulator": "gymnasium", "action_repeat": 4}),
     "nn2/exact": (REACHER, "nn2", {"index": "exact"}),
     "nn2/ivf": (REACHER, "nn2", {"index": "ivf"}),
-    "nn2/hnsw": (REACHER, "nn2", {"index": "hnsw"}),
+    "nn2/hnsw": (REACHER, "nn2", {"index": "hnsw"}),  # guided by default on the graph
+    "nn2/hnsw-unguided": (REACHER, "nn2", {"index": "hnsw", "guidance": 0}),
     "nn1/bruteforce": (REACHER, "nn1", {"index": "bruteforce"}),
 }
 """Each run: (environment, policy, config fields beside ``BASE``), by name."""

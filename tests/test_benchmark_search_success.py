@@ -226,6 +226,14 @@ def test_a_checkpoint_that_does_not_load_is_refused_in_one_line_with_an_earlier_
     assert "Traceback" not in ran.stderr
 
 
+def test_a_checkpoint_that_does_not_load_is_refused_in_one_line(tmp_path):
+    broken = tmp_path / "broken"
+    (broken / CHECKPOINT).mkdir(parents=True)
+    ran = run(broken, "--kinds", "exact", "--without-own")
+    assert ran.returncode == 2 and "policy.json" in ran.stderr.splitlines()[-1], ran.stderr
+    assert "Traceback" not in ran.stderr
+
+
 def test_saving_over_the_file_read_is_refused(measured):
     folders, saved = measured
     before = saved.read_text()
@@ -240,3 +248,13 @@ def test_an_earlier_file_that_is_not_json_is_refused_in_one_line(measured, tmp_p
     ran = run(folders[0], "--exact-from", tmp_path / "bad.json")
     assert ran.returncode == 2 and "bad.json is not an earlier" in ran.stderr.splitlines()[-1]
     assert "Traceback" not in ran.stderr
+
+
+def test_a_policy_saved_with_its_own_guidance_is_evaluated_unguided_by_each_kind(tmp_path):
+    engine = Engine(index="hnsw", guidance=8, guide_tolerance=100.0, guide_gap=2.5, guide_ef=24)
+    config = NNConfig(seed=0, train_episodes=30, eval_episodes=3, engine=engine)
+    NN2("nnpolicy/SparseReacher-v0", config).learn(1).save(tmp_path / CHECKPOINT)
+    ran = run(tmp_path, "--kinds", "hnsw,exact", "--without-own", "--episodes", "3", "--json")
+    assert ran.returncode == 0, ran.stderr
+    row = json.loads(ran.stdout)["runs"][0]
+    assert row["hnsw"]["episodes"] == row["exact"]["episodes"] == 3

@@ -143,7 +143,8 @@ def test_every_committed_config_still_loads_and_keeps_its_values():
             written = config.to_dict()
             for group, added in ADDED_SINCE.items():  # options newer than the file: defaults
                 if isinstance(data.get(group), dict):
-                    assert {k: written[group].pop(k) for k in added} == added
+                    newer = {k: v for k, v in added.items() if k not in data[group]}
+                    assert {k: written[group].pop(k) for k in newer} == newer
             assert written == data
         else:  # the flat form of older files
             assert config.flat() == {**NNConfig().flat(), **data}

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.index import AutoIndex
 from nnpolicy.policies import NN1, NN2, NNConfig, NNPolicy, guided_search
 from nnpolicy.policies.options import Engine, NN2Retrieval
 from nnpolicy.rollout.episodes import EVALUATE
@@ -51,8 +52,8 @@ def evaluated(policy, method):
     original, search = guided_search.nearest, getattr(policy.index, method)
     counting = threading.Lock()  # the batch's streams call both side by side
 
-    def checked(p, queries, guide):
-        answer = original(p, queries, guide)
+    def checked(p, queries, guide, setting):
+        answer = original(p, queries, guide, setting)
         distances = ((keys[None] - p.weighted(queries)[:, None]) ** 2).sum(axis=2)
         found = distances[np.arange(len(queries)), answer]
         with counting:
@@ -108,7 +109,7 @@ def test_predict_carries_the_guidance_in_its_state(trained):
 def test_guidance_is_refused_where_it_means_nothing():
     with pytest.raises(NNPolicyError, match="guidance applies to NN-2 only"):
         NN1(REACHER, NNConfig(engine=Engine(guidance=4)))
-    with pytest.raises(NNPolicyError, match="with neighbours above 1 leave it 0"):
+    with pytest.raises(NNPolicyError, match="with neighbours above 1 leave it 0 or unset"):
         NNConfig(engine=Engine(guidance=4), nn2=NN2Retrieval(neighbours=3))
 
 
@@ -150,7 +151,7 @@ def test_a_gap_sends_successors_that_do_not_stand_out_to_the_index(trained):
         guide = guided_search.fresh_state(1, 8)
         guide[0, :8], guide[0, 8] = candidates, 1.0
         searched.clear()
-        answer = guided_search.nearest(policy, query, guide)
+        answer = guided_search.nearest(policy, query, guide, guided_search.guide_of(policy.config))
         # eight copies of one successor: the next nearest is as near, so the index decides
         assert (not searched) == taken
         if taken:
@@ -175,3 +176,75 @@ def test_a_gap_makes_the_successors_answer_fewer_steps_and_none_less_exactly(tra
 def test_a_gap_that_cannot_work_is_refused(engine, message):
     with pytest.raises(NNPolicyError, match=message):
         NNConfig(engine=engine)
+
+
+def test_unset_guidance_means_the_measured_setting_on_the_graph():
+    on_the_graph = guided_search.ON_THE_GRAPH
+    assert on_the_graph.graph_only
+    for engine in (Engine(), Engine(index="hnsw")):
+        assert guided_search.guide_of(NNConfig(engine=engine)) == on_the_graph
+    for engine in (Engine(guidance=0), Engine(index="exact"), Engine(index="auto-ivf")):
+        assert guided_search.guide_of(NNConfig(engine=engine)) is None
+    assert guided_search.guide_of(NNConfig(nn2=NN2Retrieval(neighbours=3))) is None
+    explicit = guided_search.guide_of(NNConfig(engine=Engine(index="hnsw", guidance=4)))
+    assert explicit == guided_search.Guide(4, 0.0, 0.0, 0)
+
+
+def on_index(policy, index="auto", recall_floor=None, **engine):
+    """A copy of ``policy`` searching ``index`` with ``engine``'s guidance; with ``recall_floor``
+    above 1, its automatic index switches at 100 keys and chooses the graph."""
+    copy = NN2(REACHER, dataclasses.replace(policy.config, engine=Engine(index=index, **engine)))
+    copy.buffer = policy.buffer
+    if recall_floor is not None:
+        copy.index = AutoIndex(copy.key_size, switch_at=100, recall_floor=recall_floor)
+    copy.rebuild_index()
+    return copy
+
+
+def test_unset_guidance_searches_every_step_until_the_index_holds_the_graph(trained):
+    unset = on_index(trained)
+    assert not unset.index.holds_graph  # a few thousand keys: exact search
+    searched, search = [], unset.index.search
+    unset.index.search = lambda queries: (searched.append(len(queries)), search(queries))[1]
+    episodes = unset.run_episodes(10, EVALUATE, 7, explore=False)
+    assert sum(searched) == sum(len(e.actions) for e in episodes)
+    again = on_index(trained, guidance=0).run_episodes(10, EVALUATE, 7, explore=False)
+    assert [e.actions.tolist() for e in episodes] == [e.actions.tolist() for e in again]
+    _, state = unset.predict(np.zeros(unset.observation_size))
+    assert state.retrieval.shape == (1, unset.key_size + 9)
+
+
+@pytest.mark.parametrize(("index", "recall_floor"), [("auto", 1.01), ("hnsw", None)])
+def test_unset_guidance_on_the_graph_is_the_measured_setting(trained, index, recall_floor):
+    unset = on_index(trained, index, recall_floor)
+    assert unset.index.holds_graph
+    exact, begun, steps, episodes = evaluated(unset, "knn_from")
+    assert 0 < begun < steps - len(episodes) and exact >= 0.95
+    g = guided_search.ON_THE_GRAPH
+    explicit = on_index(
+        trained,
+        index,
+        recall_floor,
+        guidance=g.k,
+        guide_tolerance=g.tolerance,
+        guide_gap=g.gap,
+        guide_ef=g.ef,
+    )
+    again = explicit.run_episodes(10, EVALUATE, 7, explore=False)
+    assert [e.actions.tolist() for e in episodes] == [e.actions.tolist() for e in again]
+    plain = on_index(trained, index, recall_floor, guidance=0)
+    _, searched, steps, _ = evaluated_unguided(plain)
+    assert searched == steps
+
+
+def evaluated_unguided(policy):
+    counts = {"searched": 0}
+    search = policy.index.search
+
+    def counted(queries):
+        counts["searched"] += len(queries)
+        return search(queries)
+
+    policy.index.search = counted
+    episodes = policy.run_episodes(10, EVALUATE, 7, explore=False)
+    return None, counts["searched"], sum(len(e.actions) for e in episodes), episodes

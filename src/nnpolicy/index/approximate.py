@@ -252,9 +252,16 @@ class AutoIndex:
         return len(self._approx) if self._approx is not None else len(self._exact or [])
 
     @property
+    def holds_graph(self) -> bool:
+        """Whether the active backend is the graph (``hnsw`` once it holds a key, ``auto`` once
+        it has chosen it).
+        """
+        return isinstance(self._approx, HNSWIndex)
+
+    @property
     def answers_alone(self) -> bool:
         """True once the graph is active (see ``NeighbourIndex.answers_alone``)."""
-        return isinstance(self._approx, HNSWIndex)
+        return self.holds_graph
 
     def add(self, keys: np.ndarray) -> None:
         """Append ``keys``, switching to (or retraining) the approximate index when due."""

@@ -157,16 +157,18 @@ class NNConfig:
                 "until_success cuts an episode where its return reaches tau, so it needs "
                 "success return and threshold_rule fixed"
             )
-        if self.engine.guidance > 0 and self.nn2 is not None and self.nn2.neighbours > 1:
+        guidance = self.engine.guidance
+        if guidance and self.nn2 is not None and self.nn2.neighbours > 1:
             problems.append(
-                "guidance follows the one nearest history; with neighbours above 1 leave it 0"
+                "guidance follows the one nearest history; with neighbours above 1 leave it 0 "
+                "or unset"
             )
-        if self.engine.guide_ef > 0 and self.engine.guidance == 0:
+        if self.engine.guide_ef > 0 and not guidance:
             problems.append(
                 "guide_ef starts the searches of successor-guided search; set guidance above 0 "
                 "too, or leave guide_ef 0"
             )
-        if self.engine.guide_gap > 0 and self.engine.guidance < 2:
+        if self.engine.guide_gap > 0 and (guidance or 0) < 2:
             problems.append(
                 "guide_gap sets the nearest successor against the next nearest, so it needs "
                 "guidance of 2 or more; raise guidance, or leave guide_gap 0"
@@ -187,10 +189,10 @@ class NNConfig:
 
     def refusal(self, kind: str) -> str | None:
         """Why the policy ``kind`` (nn1 or nn2) cannot run this config, or None."""
-        if kind == "nn1" and self.engine.guidance > 0:
+        if kind == "nn1" and self.engine.guidance:
             return (
                 "guidance applies to NN-2 only, which searches at every step; NN-1 retrieves "
-                "once an episode (leave it 0, or use --policy nn2)"
+                "once an episode (leave it unset or 0, or use --policy nn2)"
             )
         if kind == "nn1" and self.nn2 is not None:
             return (

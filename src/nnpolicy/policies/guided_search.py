@@ -12,7 +12,9 @@ answer is the exact nearest history is measured (``benchmarks/guided_search.py``
 ``benchmarks/started_search.py``). With
 ``guide_ef``, a row that searches begins the graph's search at its successors
 (``knn_from``), which needs fewer candidates for the same recall
-(``benchmarks/started_search.py``).
+(``benchmarks/started_search.py``). ``guidance`` left unset (the default) is ``ON_THE_GRAPH``:
+guided while the index searches the graph, every step searching exact search and the inverted
+file (``guide_of``).
 
 Each row's guidance state travels in NN-2's retrieval state after its history: the candidate
 rows (as numbers, -1 for none) and the previous nearest distance, so that a state returned by
@@ -21,12 +23,49 @@ rows (as numbers, -1 for none) and the previous nearest distance, so that a stat
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
+    from nnpolicy.policies.config import NNConfig
     from nnpolicy.policies.nn2 import NN2
+
+
+@dataclass(frozen=True)
+class Guide:
+    """One setting of successor-guided search (``Engine.guidance`` and its ``guide_*``)."""
+
+    k: int
+    tolerance: float
+    gap: float
+    ef: int
+    graph_only: bool = False
+    """Only while the index searches the graph (``hnsw``, or ``auto`` once it has chosen it);
+    every step searches the index before that."""
+
+
+ON_THE_GRAPH = Guide(k=8, tolerance=100.0, gap=2.5, ef=24, graph_only=True)
+"""What ``guidance`` left unset means: on the graph, the setting that of those measured at a
+million Sparse Half-Cheetah tuples is the fastest at recall 0.99 on the histories NN-2 meets
+(``benchmarks/started_search.py``), inside +-0.03 of exact search's success on ten trained
+policies (``benchmarks/search_success.py``); on exact search and the inverted file, none."""
+
+
+GRAPH_INDEXES = ("auto", "hnsw")
+"""The indexes that search the graph, from the first key on or once chosen."""
+
+
+def guide_of(config: NNConfig) -> Guide | None:
+    """The guided search NN-2 runs under ``config``: None where every step searches the index."""
+    engine = config.engine
+    if engine.guidance is None:
+        alone = config.nn2 is None or config.nn2.neighbours == 1
+        return ON_THE_GRAPH if alone and engine.index in GRAPH_INDEXES else None
+    if engine.guidance == 0:
+        return None
+    return Guide(engine.guidance, engine.guide_tolerance, engine.guide_gap, engine.guide_ef)
 
 
 def fresh_state(rows: int, guidance: int) -> np.ndarray:
@@ -56,10 +95,10 @@ def tuple_keys(policy: NN2, tuples: np.ndarray, ends: np.ndarray | None = None) 
     return policy.weighted(b.observations[rows].reshape(len(tuples), -1))
 
 
-def nearest(policy: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
+def nearest(policy: NN2, queries: np.ndarray, guide: np.ndarray, setting: Guide) -> np.ndarray:
     """The stored tuple each query's action is taken from; updates ``guide`` in place.
 
-    ``queries`` (b, key) are unweighted histories, ``guide`` (b, guidance + 1) their rows'
+    ``queries`` (b, key) are unweighted histories, ``guide`` (b, setting.k + 1) their rows'
     guidance state.
     """
     k = guide.shape[1] - 1
@@ -75,12 +114,11 @@ def nearest(policy: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
         candidates = candidates.reshape(len(have), k)
         order = np.argsort(distances, axis=1, kind="stable")
         best = np.take_along_axis(distances, order[:, :1], axis=1)[:, 0]
-        engine = policy.config.engine
-        ok = best <= (1.0 + engine.guide_tolerance) * guide[have, k]
-        if engine.guide_gap > 0:
+        ok = best <= (1.0 + setting.tolerance) * guide[have, k]
+        if setting.gap > 0:
             # the nearest successor must stand out from the next nearest
             second = np.take_along_axis(distances, order[:, 1:2], axis=1)[:, 0]
-            ok &= second >= engine.guide_gap * best
+            ok &= second >= setting.gap * best
         if ok.any():
             rows = have[ok]
             answer[rows] = np.take_along_axis(candidates[ok], order[ok, :1], axis=1)[:, 0]
@@ -90,7 +128,7 @@ def nearest(policy: NN2, queries: np.ndarray, guide: np.ndarray) -> np.ndarray:
     searched = np.flatnonzero(~taken)
     if len(searched):
         count = min(k, len(policy.index))
-        ef = policy.config.engine.guide_ef
+        ef = setting.ef
         if ef > 0 and len(have):
             # the rows with successors begin the graph's search at them
             starts = np.full((len(guide), k), -1, dtype=np.int64)

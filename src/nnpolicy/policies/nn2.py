@@ -7,6 +7,7 @@ from typing import ClassVar
 import numpy as np
 
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.index import AutoIndex
 from nnpolicy.policies import guided_search
 from nnpolicy.policies.base import NNPolicy
 from nnpolicy.policies.neighbours import combined_actions
@@ -92,14 +93,17 @@ class NN2(NNPolicy):
     def begin(self, first_observations: np.ndarray) -> np.ndarray:
         """State histories (b, history * obs), oldest first, filled with each first observation.
 
-        With ``guidance``, each row's guidance state follows its history
+        Under guided search, each row's guidance state follows its history
         (``policies.guided_search``).
         """
         histories = np.tile(first_observations, (1, self.config.history))
-        guidance = self.config.engine.guidance
-        if guidance == 0:
+        guide = guided_search.guide_of(self.config)
+        if guide is None:
             return histories
-        return np.concatenate([histories, guided_search.fresh_state(len(histories), guidance)], 1)
+        return np.concatenate([histories, guided_search.fresh_state(len(histories), guide.k)], 1)
+
+    def _holds_graph(self) -> bool:
+        return isinstance(self.index, AutoIndex) and self.index.holds_graph
 
     def act(
         self, state: np.ndarray, observations: np.ndarray, step: int, rows: np.ndarray
@@ -114,11 +118,15 @@ class NN2(NNPolicy):
             state[rows, : width - size] = state[rows, size:width]
             state[rows, width - size : width] = observations
         queries = state[rows, :width]
-        if self.config.engine.guidance > 0:
-            guide = state[rows, width:]
-            tuples = guided_search.nearest(self, queries, guide)
-            state[rows, width:] = guide
-            return self.buffer.actions[tuples]
+        setting = guided_search.guide_of(self.config)
+        if setting is not None:
+            if not setting.graph_only or self._holds_graph():
+                guide = state[rows, width:]
+                tuples = guided_search.nearest(self, queries, guide, setting)
+                state[rows, width:] = guide
+                return self.buffer.actions[tuples]
+            # every step searches until the index holds the graph: no candidates carried over
+            state[rows, width:] = guided_search.fresh_state(len(rows), setting.k)
         if self.options.neighbours == 1:
             _, tuples = self.search(queries)
             return self.buffer.actions[tuples]

@@ -310,15 +310,19 @@ class Engine:
         "step every task through Gymnasium.",
         Field("str", choices=SIMULATORS),
     )
-    guidance: int = option(
-        0,
-        "NN-2: successor-guided search. 0: every step searches the index (the paper). k above "
-        "0: a step first scores the successors (the next tuple of the same stored episode) of "
-        "the previous step's k nearest histories, and takes the nearest of them when its "
-        "distance is at most (1 + guide_tolerance) times the previous step's nearest distance; "
-        "otherwise it searches the index (with guide_gap, also when the next nearest successor "
-        "is not guide_gap times as far). Not with neighbours above 1.",
-        Field("int", minimum=0, maximum=1_000),
+    guidance: int | None = option(
+        None,
+        "NN-2: successor-guided search. Unset: on wherever the index searches the graph (hnsw, "
+        "or auto once it has chosen it), with the setting measured best there (k 8, guide_gap "
+        "2.5, guide_tolerance 100, guide_ef 24); every step searches exact search and the "
+        "inverted file, as the paper does. 0: every step searches the index. k above 0: a "
+        "step first scores the "
+        "successors (the next tuple of the same stored episode) of the previous step's k "
+        "nearest histories, and takes the nearest of them when its distance is at most (1 + "
+        "guide_tolerance) times the previous step's nearest distance; otherwise it searches "
+        "the index (with guide_gap, also when the next nearest successor is not guide_gap "
+        "times as far). Not with neighbours above 1.",
+        Field("int", minimum=0, maximum=1_000, optional=True),
     )
     guide_tolerance: float = option(
         0.0,
