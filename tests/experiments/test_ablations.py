@@ -12,7 +12,7 @@ from nnpolicy.analysis.ablation_report import (
 from nnpolicy.analysis.stats import flatness
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments.ablations import FULL_STUDY, Ablation, Study, run_study, study_requests
-from nnpolicy.experiments.run_folder import read_metrics
+from nnpolicy.experiments.run_folder import read_metrics, read_spec
 from nnpolicy.policies import NNConfig
 from nnpolicy.watching import diagnose_study_runs
 
@@ -123,14 +123,22 @@ def test_a_search_check_evaluates_the_final_policy_with_both_searches(tmp_path, 
     assert not is_done(request, folder)  # a missing check is work left to do
 
 
-def test_the_studys_graph_runs_are_the_reproductions_own_half_cheetah_runs():
-    """Same settings, same seeds, so the same runs: the study took them from the reproduction."""
+def test_the_studys_graph_runs_have_the_reproductions_half_cheetah_settings_but_the_search():
+    """The study's graph runs, saved before NN-2 was guided on the graph by default, searched it
+    at every step; the reproduction's runs take the default. All else is the same settings and
+    seeds.
+    """
     paper = COMMITTED.parent / "paper" / "runs" / "fig2" / "SparseHalfCheetah" / "nn2"
     for seed in range(3):
         ours = COMMITTED / "runs" / f"ablation/SparseHalfCheetah/nn2/hnsw/seed{seed}"
         theirs = paper / f"seed{seed}"
-        assert json.loads((ours / "config.json").read_text()) == json.loads(
-            (theirs / "config.json").read_text()
+        assert "guidance" not in json.loads((ours / "config.json").read_text())["config"]
+        saved = json.loads((theirs / "config.json").read_text())["config"]
+        assert (saved["engine"]["index"], saved["engine"]["guidance"]) == ("hnsw", None)
+        study, reproduction = read_spec(ours), read_spec(theirs)
+        assert study.config.with_options(guidance=0) == reproduction.config.with_options(guidance=0)
+        assert (study.env_id, study.policy, study.iterations) == (
+            reproduction.env_id,
+            reproduction.policy,
+            reproduction.iterations,
         )
-        assert read_metrics(ours) == read_metrics(theirs)
-        assert json.loads((ours / "config.json").read_text())["config"]["index"] == "hnsw"
