@@ -10,12 +10,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ctypes
+import fnmatch
 import gc
 import json
 import os
 import sys
 import threading
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,7 @@ import numpy as np
 import nnpolicy  # noqa: F401  registers the tasks
 from nnpolicy.analysis.stats import RATE, final_value, mean_ci
 from nnpolicy.errors import NNPolicyError
+from nnpolicy.experiments import backends
 from nnpolicy.experiments.paper_runs import RunRequest
 from nnpolicy.experiments.run_folder import read_metrics, without_clocks
 from nnpolicy.index import FlatIndex
@@ -227,6 +229,50 @@ def rerun_parser(doc: str, runs: str) -> argparse.ArgumentParser:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
+
+
+def fig2_nn2_runs(sweep: Path, patterns: list[str], index: str) -> list[RunRequest]:
+    """The Fig. 2 NN-2 runs of a committed sweep (its ``plan.json``) on ``--index index`` whose
+    names match one of the shell ``patterns``.
+    """
+    chosen = [
+        r
+        for r in backends.read_plan(sweep / "plan.json")
+        if r.experiment == "fig2"
+        and r.policy == "nn2"
+        and r.config.engine.index == index
+        and any(fnmatch.fnmatch(r.name, p) for p in patterns)
+    ]
+    if not chosen:
+        raise NNPolicyError(f"no Fig. 2 NN-2 run on --index {index} in {sweep} matches --runs")
+    return chosen
+
+
+def train_ways(
+    items: list[tuple[RunRequest, str]],
+    out: Path,
+    workers: int,
+    train: Callable[[RunRequest, str, str], str] | None = None,
+) -> None:
+    """Train each (request, way) into ``out/<way>/<run>`` on a local pool of ``workers``,
+    skipping those done, with ``train(request, folder, way)`` (a module-level function; default
+    ``backends.execute(request, folder)``). Each run is reported on stderr when done.
+    """
+
+    def folder(item: tuple[RunRequest, str]) -> Path:
+        return out / item[1] / item[0].name
+
+    def arguments(item: tuple[RunRequest, str]) -> tuple[Any, ...]:
+        return (item[0], str(folder(item))) + ((item[1],) if train else ())
+
+    backends.schedule(
+        items,
+        train or backends.execute,
+        arguments,
+        done=lambda item: backends.is_done(item[0], folder(item)),
+        workers=workers,
+        on_done=lambda item: print(f"done {item[1]}/{item[0].name}", file=sys.stderr),
+    )
 
 
 def retrained_by_variant(

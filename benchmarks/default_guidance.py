@@ -25,35 +25,35 @@ resumes. --json prints one JSON object.
 from __future__ import annotations
 
 import dataclasses
-import fnmatch
-import json
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from buffers import compared, guided_config, print_compared, rerun_parser, retrained_by_variant
+from buffers import (
+    compared,
+    fig2_nn2_runs,
+    guided_config,
+    print_compared,
+    rerun_parser,
+    retrained_by_variant,
+    train_ways,
+)
 from nnpolicy.analysis.stats import RATE, mean_ci
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import backends
 from nnpolicy.experiments.paper_runs import RunRequest
-from nnpolicy.experiments.run_folder import read_metrics
+from nnpolicy.experiments.run_folder import read_metrics, read_spec
 
 KINDS = {"every": 0, "guided": None}
 """Each way trained, and its ``guidance``."""
 
 
 def graph_requests(sweep: Path, patterns: list[str], iterations: int | None) -> list[RunRequest]:
-    """The sweep's Fig. 2 NN-2 runs on ``--index hnsw`` whose names match ``patterns``."""
-    requests = [
-        r
-        for r in backends.read_plan(sweep / "plan.json")
-        if r.experiment == "fig2" and r.policy == "nn2" and r.config.engine.index == "hnsw"
-    ]
-    chosen = [r for r in requests if any(fnmatch.fnmatch(r.name, p) for p in patterns)]
-    if not chosen:
-        raise NNPolicyError(f"no Fig. 2 NN-2 run on --index hnsw in {sweep} matches --runs")
+    """The sweep's Fig. 2 NN-2 runs on ``--index hnsw`` whose names match ``patterns``, cut to
+    their first ``iterations`` (all when None).
+    """
+    chosen = fig2_nn2_runs(sweep, patterns, "hnsw")
     if iterations is not None:
         chosen = [dataclasses.replace(r, iterations=min(iterations, r.iterations)) for r in chosen]
     return chosen
@@ -90,11 +90,9 @@ def summarise(requests: list[RunRequest], sweep: Path, out: Path) -> dict[str, A
 
 def committed_way(folder: Path) -> str:
     """The way a committed run searched, from its saved config: ``every`` when its guidance is 0
-    or absent (saved before the option existed, when every step searched), ``guided`` when it
-    is the default.
+    (runs saved before the option existed load with 0), ``guided`` when it is the default.
     """
-    saved = json.loads((folder / "config.json").read_text())["config"]
-    guidance = saved.get("engine", saved).get("guidance", 0)
+    guidance = read_spec(folder).config.engine.guidance
     for way, value in KINDS.items():
         if guidance == value:
             return way
@@ -129,14 +127,8 @@ def main() -> None:
         backends.check_workers(args.workers, "local")
     except NNPolicyError as error:
         parser.error(str(error))
-    items = [(with_guidance(r, kind), kind) for r in requests for kind in KINDS]
-    backends.schedule(
-        items,
-        backends.execute,
-        lambda item: (item[0], str(args.out / item[1] / item[0].name)),
-        done=lambda item: backends.is_done(item[0], args.out / item[1] / item[0].name),
-        workers=args.workers,
-        on_done=lambda item: print(f"done {item[1]}/{item[0].name}", file=sys.stderr),
+    train_ways(
+        [(with_guidance(r, kind), kind) for r in requests for kind in KINDS], args.out, args.workers
     )
     summary = summarise(requests, args.sweep, args.out)
     print_compared(summary, "every", "guided", args.sweep, args.json)

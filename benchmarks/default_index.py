@@ -24,13 +24,18 @@ again resumes. --json prints one JSON object.
 
 from __future__ import annotations
 
-import fnmatch
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
-from buffers import compared, print_compared, rerun_parser, retrained_by_variant
+from buffers import (
+    compared,
+    fig2_nn2_runs,
+    print_compared,
+    rerun_parser,
+    retrained_by_variant,
+    train_ways,
+)
 from nnpolicy.analysis.stats import mean_ci
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import backends
@@ -55,19 +60,6 @@ def train(request: RunRequest, folder: str, kind: str) -> str:
     # set on every call: a pool's worker process goes on to other runs
     base.make_index = graph_above_exact if kind == "graph" else make_index  # type: ignore[assignment]
     return backends.execute(request, folder)
-
-
-def auto_requests(sweep: Path, patterns: list[str]) -> list[RunRequest]:
-    """The sweep's Fig. 2 NN-2 runs on ``--index auto`` whose names match ``patterns``."""
-    requests = [
-        r
-        for r in backends.read_plan(sweep / "plan.json")
-        if r.experiment == "fig2" and r.policy == "nn2" and r.config.engine.index == "auto"
-    ]
-    chosen = [r for r in requests if any(fnmatch.fnmatch(r.name, p) for p in patterns)]
-    if not chosen:
-        raise NNPolicyError(f"no Fig. 2 NN-2 run on --index auto in {sweep} matches --runs")
-    return chosen
 
 
 def summarise(requests: list[RunRequest], sweep: Path, out: Path) -> dict[str, Any]:
@@ -103,19 +95,12 @@ def main() -> None:
     parser = rerun_parser(__doc__, "*")
     args = parser.parse_args()
     try:
-        requests = auto_requests(args.sweep, args.runs.split(","))
+        requests = fig2_nn2_runs(args.sweep, args.runs.split(","), "auto")
         backends.check_workers(args.workers, "local")
     except NNPolicyError as error:
         parser.error(str(error))
-    items = [(r, kind) for r in requests for kind in KINDS]  # the plan's order: longest first
-    backends.schedule(
-        items,
-        train,
-        lambda item: (item[0], str(args.out / item[1] / item[0].name), item[1]),
-        done=lambda item: backends.is_done(item[0], args.out / item[1] / item[0].name),
-        workers=args.workers,
-        on_done=lambda item: print(f"done {item[1]}/{item[0].name}", file=sys.stderr),
-    )
+    # the plan's order: longest first
+    train_ways([(r, kind) for r in requests for kind in KINDS], args.out, args.workers, train)
     summary = summarise(requests, args.sweep, args.out)
     print_compared(summary, "auto", "graph", args.sweep, args.json)
 

@@ -89,20 +89,36 @@ def test_the_kinds_differ_in_guidance_alone():
     assert every.iterations == guided.iterations == 25
 
 
+def saved_run(folder: Path, engine: dict | None) -> Path:
+    """A copy of a committed Half-Cheetah NN-2 run's config.json, its engine replaced."""
+    data = json.loads((PAPER / "runs/fig2/SparseHalfCheetah/nn2/seed0/config.json").read_text())
+    if engine is None:
+        data["config"] = {"index": "hnsw", "seed": 0}  # the flat form of older folders
+    else:
+        data["config"]["engine"] = engine
+    (folder / "config.json").write_text(json.dumps(data))
+    return folder
+
+
 @pytest.mark.parametrize(
-    ("saved", "way"),
+    ("engine", "way"),
     [
-        ({"engine": {"guidance": None}}, "guided"),
-        ({"engine": {"guidance": 0}}, "every"),
-        ({"index": "hnsw"}, "every"),  # saved flat, before the option existed
+        ({"index": "hnsw", "guidance": None}, "guided"),
+        ({"index": "hnsw", "guidance": 0}, "every"),
+        ({"index": "hnsw"}, "every"),  # saved before the option existed
+        (None, "every"),  # saved flat, before the option existed
     ],
 )
-def test_the_committed_way_is_read_from_the_saved_config(tmp_path, saved, way):
-    (tmp_path / "config.json").write_text(json.dumps({"config": saved}))
-    assert default_guidance.committed_way(tmp_path) == way
+def test_the_committed_way_is_read_from_the_saved_config(tmp_path, engine, way):
+    assert default_guidance.committed_way(saved_run(tmp_path, engine)) == way
 
 
 def test_a_committed_run_guided_otherwise_is_refused(tmp_path):
-    (tmp_path / "config.json").write_text(json.dumps({"config": {"engine": {"guidance": 4}}}))
     with pytest.raises(NNPolicyError, match="--guidance 4, neither way"):
+        default_guidance.committed_way(saved_run(tmp_path, {"index": "hnsw", "guidance": 4}))
+
+
+def test_a_damaged_committed_config_is_refused_in_one_line(tmp_path):
+    (tmp_path / "config.json").write_text("{not json")
+    with pytest.raises(NNPolicyError, match="is not valid JSON"):
         default_guidance.committed_way(tmp_path)

@@ -147,9 +147,23 @@ def test_every_committed_config_still_loads_and_keeps_its_values():
                     assert {k: written[group].pop(k) for k in newer} == newer
             assert written == data
         else:  # the flat form of older files
-            assert config.flat() == {**NNConfig().flat(), **data}
+            assert config.flat() == {**NNConfig().flat(), "guidance": 0, **data}
         assert kind == "ppo" or config.refusal(kind) is None
     assert nested  # the beyond plan is written in the nested form
+
+
+def test_a_config_saved_before_guidance_goes_on_searching_every_step():
+    assert NNConfig().engine.guidance is None  # today's default: on the graph
+    assert NNConfig.from_dict(NNConfig().to_dict()).engine.guidance is None
+    flat = {k: v for k, v in NNConfig().flat().items() if k != "guidance"}
+    assert NNConfig.from_dict(flat).engine.guidance == 0
+    nested = NNConfig().with_options(index="hnsw").to_dict()
+    del nested["engine"]["guidance"]
+    loaded = NNConfig.from_dict(nested)
+    assert loaded.engine.guidance == 0 and loaded.engine.index == "hnsw"
+    del nested["engine"]
+    assert NNConfig.from_dict(nested).engine.guidance == 0
+    assert NNConfig.from_dict({**nested, "engine": {"guidance": 8}}).engine.guidance == 8
 
 
 def test_nn2_refuses_a_buffer_smaller_than_one_episode():

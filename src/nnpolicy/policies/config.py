@@ -242,7 +242,9 @@ class NNConfig:
         """Rebuild from ``to_dict`` output, or from the flat form (``flat``), refusing unknowns.
 
         The flat form is what run folders were saved in before the option groups; a dict that
-        names any flat option beyond the paper's fields is read as one.
+        names any flat option beyond the paper's fields is read as one. A config without
+        ``guidance`` was saved before the option existed, when every step searched the index,
+        and is read with guidance 0 so that it goes on the way it ran (``to_dict`` writes it).
         """
         if not isinstance(data, dict):
             raise NNPolicyError(f"a config must be a JSON object, got {type(data).__name__}")
@@ -261,7 +263,10 @@ class NNConfig:
                     f"a config holds options by flag name ({', '.join(sorted(flat))}) beside "
                     f"option groups ({', '.join(groups)}); write it in one form or the other"
                 )
-            return cls().with_options(**data)
+            return cls().with_options(**{"guidance": 0, **data})
+        engine = data.get("engine", {})
+        if isinstance(engine, dict) and "guidance" not in engine:
+            data = {**data, "engine": {**engine, "guidance": 0}}
         unknown = sorted(set(data) - names)
         if unknown:
             raise NNPolicyError(f"unknown config fields: {', '.join(unknown)}")
