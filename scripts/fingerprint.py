@@ -106,7 +106,8 @@ OPTION_RUNS: dict[str, tuple[str, str, dict[str, Any]]] = {
     "nn2/gymnasium": (CARTPOLE, "nn2", {"simulator": "gymnasium", "action_repeat": 4}),
     "nn2/exact": (REACHER, "nn2", {"index": "exact"}),
     "nn2/ivf": (REACHER, "nn2", {"index": "ivf"}),
-    "nn2/hnsw": (REACHER, "nn2", {"index": "hnsw"}),  # guided by default on the graph
+    # a flat config without guidance was saved before it existed and is read with guidance 0
+    "nn2/hnsw": (REACHER, "nn2", {"index": "hnsw", "guidance": None}),  # the default: guided
     "nn2/hnsw-unguided": (REACHER, "nn2", {"index": "hnsw", "guidance": 0}),
     "nn1/bruteforce": (REACHER, "nn1", {"index": "bruteforce"}),
 }

@@ -6,7 +6,9 @@ The recommended presets' selection sets each candidate beside the paper's varian
 seeds. Where a committed run (``docs/results/...``, ``selection.BASELINES``) has exactly the
 settings, seeds and iterations of a paper variant, running it again would give the same files
 (the same seed gives the same run), so it is copied into ``OUT/runs/selection/...`` instead,
-after its ``config.json`` is checked against the selection's request. Then
+after its ``config.json`` is checked against the selection's request. A run saved before NN-2's
+guided search existed loads with guidance 0 where the request leaves it to the default; it is
+the same run where guidance cannot have acted (``same_run``). Then
 ``nnpolicy reproduce --only selection --out OUT`` runs the rest. A run already in OUT is left
 as it is.
 """
@@ -17,16 +19,34 @@ import argparse
 import json
 import shutil
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from nnpolicy.errors import NNPolicyError
 from nnpolicy.experiments import selection
 from nnpolicy.experiments.paper_runs import FULL, RunRequest, paper_suite
-from nnpolicy.experiments.run_folder import RunSpec
+from nnpolicy.experiments.run_folder import RunSpec, read_metrics
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 COPIED = ("config.json", "metrics.jsonl", "metrics.csv", "sticky.json")
 """A committed run's plain files (a committed run holds no checkpoint)."""
+
+
+def same_run(stored: RunSpec, wanted: RunSpec, folder: Path) -> bool:
+    """Whether the run saved in ``folder`` as ``stored`` is the run ``wanted`` asks for.
+
+    Equal specs are; so are specs that differ only in guidance where guidance cannot have
+    acted: on NN-1, which does not search as it acts, and on an NN-2 run whose buffer never
+    held a tuple, which never searched.
+    """
+    if stored == wanted:
+        return True
+    engine = replace(stored.config.engine, guidance=wanted.config.engine.guidance)
+    if replace(stored, config=replace(stored.config, engine=engine)) != wanted:
+        return False
+    return stored.policy == "nn1" or all(
+        row.get("buffer_size") == 0 for row in read_metrics(folder)
+    )
 
 
 def baseline_pairs(results: Path = RESULTS) -> list[tuple[RunRequest, Path]]:
@@ -41,7 +61,7 @@ def baseline_pairs(results: Path = RESULTS) -> list[tuple[RunRequest, Path]]:
             stored = RunSpec.from_dict(
                 json.loads((folder / "config.json").read_text()), folder / "config.json"
             )
-            if stored != request.spec():
+            if not same_run(stored, request.spec(), folder):
                 raise NNPolicyError(f"{folder} is not the run {request.name} asks for")
             pairs.append((request, folder))
     return pairs

@@ -151,8 +151,9 @@ PARTED = {
 def test_the_storing_groups_baselines_are_fig2_s_runs_with_the_same_settings():
     """Storing up to the success is measured against the Fig. 2 runs: the paper's variant of
     each storing group has their settings and iterations, and the committed beyond folder holds
-    copies of the runs of the paper report committed when it was made, which the committed
-    paper report's runs equal but where ``PARTED`` says why not."""
+    copies of the runs of the paper report committed when it was made (saved before guidance,
+    so read with guidance 0), which the committed paper report's runs equal but where
+    ``PARTED`` says why not."""
     from pathlib import Path
 
     fig2 = {r.name: r for r in paper_suite(FULL, ("fig2",))}
@@ -172,7 +173,11 @@ def test_the_storing_groups_baselines_are_fig2_s_runs_with_the_same_settings():
             copy = root / "beyond" / "runs" / ours.name
             if copy.is_dir():
                 original = root / "paper" / "runs" / theirs.name
-                assert read_spec(copy).config == read_spec(original).config
+                made_with, now_with = read_spec(copy).config, read_spec(original).config
+                # the copies were saved before guidance existed, when every step searched
+                assert (made_with.engine.guidance, now_with.engine.guidance) == (0, None)
+                engine = dataclasses.replace(made_with.engine, guidance=None)
+                assert dataclasses.replace(made_with, engine=engine) == now_with
                 made = without_clocks(read_metrics(copy))
                 now = without_clocks(read_metrics(original))
                 if (task, policy) not in PARTED:

@@ -82,6 +82,27 @@ def test_a_baseline_of_other_settings_is_refused(tmp_path, monkeypatch):
         script.baseline_pairs(results)
 
 
+def test_a_baseline_saved_before_guidance_is_the_same_run_only_where_guidance_cannot_act(
+    tmp_path, monkeypatch
+):
+    """A run saved without guidance loads with guidance 0; the default-guided request takes it
+    on NN-1 or where NN-2's buffer stayed empty, and refuses it where NN-2 searched."""
+    script = load("selection_baselines")
+    results = tmp_path / "results"
+    for (row, policy), source in selection.BASELINES.items():
+        if row != "SparseReacher":
+            continue
+        monkeypatch.setattr(selection, "BASELINES", {(row, policy): source})
+        shutil.copytree(script.RESULTS / source, results / source)
+        for config in (results / source).glob("seed*/config.json"):
+            config.write_text(config.read_text().replace('"guidance": null,', ""))
+        if policy == "nn1":
+            assert len(script.baseline_pairs(results)) == len(selection.SEEDS)
+        else:
+            with pytest.raises(NNPolicyError, match="is not the run selection/SparseReacher/"):
+                script.baseline_pairs(results)
+
+
 TWO_ROWS = (
     selection.Row("PointMass", {"nn1": 3, "nn2": 2}, sticky=(0.0, 0.5)),
     selection.Row("PointMass", {"nn1": 2, "nn2": 2}, {"action_repeat": 2}, suffix="repeat2"),
