@@ -26,8 +26,10 @@ taken at tolerance -0.1 or 0, the other steps begun at them with 16; and success
 tolerance -0.1, the other steps begun at them with 24; and the nearest successor taken
 where the next nearest lies at least 2 or 2.5 times as far (``--guide-gap``, tolerance 100:
 the gap alone decides), the other steps begun at them with 24; and the same at a gap of 2.25,
-and at a gap of 2 with a tolerance of 0.5 as well. ``--settings`` measures only the settings of
-those numbers (1 to 10, in the order above). Each row also goes to stderr (to
+and at a gap of 2 with a tolerance of 0.5 as well; and two looser tests that search less and
+more widely: a gap of 1.5 with a tolerance of 1, the other steps begun with 32, and a gap of
+1.5 alone, the other steps begun with 40. ``--settings`` measures only the settings of those
+numbers (1 to 12, in the order above). Each row also goes to stderr (to
 stdout without --json) as soon as it is measured.
 """
 
@@ -58,6 +60,8 @@ SETTINGS: tuple[tuple[str, int, float, int, float], ...] = (
     ("successors at gap 2.5, else begun there with 24", 8, 100.0, 24, 2.5),
     ("successors at gap 2.25, else begun there with 24", 8, 100.0, 24, 2.25),
     ("successors at gap 2 and tolerance 0.5, else begun there with 24", 8, 0.5, 24, 2.0),
+    ("successors at gap 1.5 and tolerance 1, else begun there with 32", 8, 1.0, 32, 1.5),
+    ("successors at gap 1.5, else begun there with 40", 8, 100.0, 40, 1.5),
 )
 """(name, guidance K, tolerance T, guide_ef E, guide_gap G) of each setting measured."""
 REPEATS = 3
@@ -65,6 +69,18 @@ REPEATS = 3
 
 class BufferGrew(RuntimeError):
     """A timed collection stored an episode: the buffer is too small for this benchmark."""
+
+
+def refuse_growth(policy: NN2, stored: int, option: str) -> None:
+    """Raise ``BufferGrew`` unless ``policy`` still holds ``stored`` tuples (``option``: the
+    script's option that sets the buffer's size).
+    """
+    if policy.buffer.steps != stored:
+        raise BufferGrew(
+            f"a timed collection stored a successful episode ({stored:,} tuples grew to "
+            f"{policy.buffer.steps:,}), so the next would run on another buffer; measure at a "
+            f"larger {option}"
+        )
 
 
 def collection_rates(policy: NN2) -> tuple[float, float]:
@@ -85,20 +101,21 @@ def collection_rates(policy: NN2) -> tuple[float, float]:
                 seconds = time.perf_counter() - started
                 collected.append(sum(len(e.actions) for e in batch) / seconds)
             batches.append(batch)
-            if policy.buffer.steps != stored:
-                raise BufferGrew(
-                    f"a timed collection stored a successful episode ({stored:,} tuples grew "
-                    f"to {policy.buffer.steps:,}), so the next would run on another buffer; "
-                    "measure at larger --sizes"
-                )
+            refuse_growth(policy, stored, "--sizes")
         if any(not np.array_equal(a.actions, b.actions) for a, b in zip(*batches, strict=True)):
             raise RuntimeError("the streams ran other episodes than one stream")
     return float(np.median(rates[0])), float(np.median(rates[1]))
 
 
-def recall(policy: NN2, guidance: int) -> tuple[float, int]:
-    """Share of 100 evaluation episodes' steps answered at the exact nearest distance; steps."""
-    tally = ExactTally(policy, 1e-6)
+def recall(
+    policy: NN2, guidance: int, iteration: int = 0, tally: ExactTally | None = None
+) -> tuple[float, int]:
+    """Share of 100 evaluation episodes' steps (those of ``iteration``) answered at the exact
+    nearest distance; steps. ``tally``: the exact search to check with, if already built for
+    ``policy``'s keys (it is then counted on from where it stands).
+    """
+    tally = ExactTally(policy, 1e-6) if tally is None else tally
+    checked, hits = tally.steps, tally.at_exact
     check = tally.add
 
     if guidance:
@@ -113,7 +130,7 @@ def recall(policy: NN2, guidance: int) -> tuple[float, int]:
 
         guided_search.nearest = nearest  # type: ignore[assignment]
         try:
-            policy.run_episodes(100, EVALUATE, 0, explore=False)
+            policy.run_episodes(100, EVALUATE, iteration, explore=False)
         finally:
             guided_search.nearest = original  # type: ignore[assignment]
     else:
@@ -126,10 +143,11 @@ def recall(policy: NN2, guidance: int) -> tuple[float, int]:
 
         policy.search = searched  # type: ignore[method-assign]
         try:
-            policy.run_episodes(100, EVALUATE, 0, explore=False)
+            policy.run_episodes(100, EVALUATE, iteration, explore=False)
         finally:
             del policy.search
-    return tally.at_exact / tally.steps, tally.steps
+    steps = tally.steps - checked
+    return (tally.at_exact - hits) / steps, steps
 
 
 def main() -> None:

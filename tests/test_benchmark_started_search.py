@@ -25,7 +25,7 @@ def test_exact_search_is_all_hits_and_loose_successors_are_not():
 @pytest.mark.parametrize(
     ("option", "value"),
     [("--sizes", v) for v in ("abc", "", "100,x", "10")]
-    + [("--settings", v) for v in ("0", "11", "1,x", "")],
+    + [("--settings", v) for v in ("0", "13", "1,x", "")],
 )
 def test_bad_sizes_and_settings_are_refused_in_one_line(option, value):
     ran = run_script("started_search.py", option, value)
