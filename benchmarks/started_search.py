@@ -1,7 +1,8 @@
 """NN-2's search begun at the successors (``--guidance K --guide-ef E``) against the graph's own
 search, on the Half-Cheetah histories NN-2 meets, at growing buffers, measured in one run.
 
-Usage: python benchmarks/started_search.py [--sizes 100000,1000000] [--settings 1,2,...] [--json]
+Usage: python benchmarks/started_search.py [--sizes 100000,1000000] [--settings 1,2,...]
+           [--recall-sets 1] [--json]
 
 One NN-2 buffer on Sparse Half-Cheetah (the graph index, ``--index hnsw``) is filled with real
 random-action episodes of 200 steps. At each size, one Gymnasium ``HalfCheetah-v5`` is stepped
@@ -16,7 +17,11 @@ for its rate, and then each setting of SETTINGS is measured on the same buffer a
                     over_gym_step_rate_one_stream: the one stream's)
   recall            the share of the steps of 100 evaluation episodes (noise off) whose answer
                     is at the exact nearest distance, each checked against exact search of the
-                    same history
+                    same history; with ``--recall-sets N``, of N sets of 100 such episodes
+                    (evaluation iterations 0 to N-1), pooled
+  recall_sets       each set's recall, in iteration order
+  recall_mean, recall_low, recall_high   their mean and its 95% t-interval over the sets
+                    (equal to the one set's recall where N is 1)
   searched_share    the share of those evaluation steps whose query reached the index (1
                     without guidance)
 The settings: the graph searched from its top every step (the policy's own search, 32
@@ -45,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from buffers import ExactTally, cheetah_nn2, fill, guided, one_stream, show_row, whole_numbers
+from nnpolicy.analysis.stats import RATE, mean_ci
 from nnpolicy.policies import NN2, guided_search
 from nnpolicy.rollout.episodes import EVALUATE, TRAIN
 from throughput import gym_step_rate
@@ -150,6 +156,24 @@ def recall(
     return (tally.at_exact - hits) / steps, steps
 
 
+def recall_over_sets(policy: NN2, guidance: int, sets: int) -> dict[str, Any]:
+    """``recall`` on ``sets`` independent sets of 100 evaluation episodes (iterations 0 to
+    sets - 1), checked by one exact search: pooled, each set's, their mean with its 95%
+    t-interval over the sets, and the steps checked.
+    """
+    tally = ExactTally(policy, 1e-6)
+    each = [recall(policy, guidance, iteration, tally)[0] for iteration in range(sets)]
+    mean, low, high = mean_ci(each, bounds=RATE)
+    return {
+        "recall": tally.at_exact / tally.steps,
+        "recall_sets": each,
+        "recall_mean": mean,
+        "recall_low": low,
+        "recall_high": high,
+        "steps": tally.steps,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
@@ -160,10 +184,18 @@ def main() -> None:
         default=",".join(str(n) for n in range(1, len(SETTINGS) + 1)),
         help=f"the settings to measure, by number (1 to {len(SETTINGS)}); default: all",
     )
+    parser.add_argument(
+        "--recall-sets",
+        default="1",
+        help="sets of 100 evaluation episodes each setting's recall is measured on",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     sizes = whole_numbers(parser, "--sizes", args.sizes, 1_000)
     chosen = whole_numbers(parser, "--settings", args.settings, 1, len(SETTINGS))
+    sets = whole_numbers(parser, "--recall-sets", args.recall_sets, 1, 20)
+    if len(sets) != 1:
+        parser.error(f"--recall-sets takes one whole number, got {args.recall_sets!r}")
     settings = [SETTINGS[n - 1] for n in dict.fromkeys(chosen)]
     policy = cheetah_nn2("hnsw")
     rows: list[dict[str, Any]] = []
@@ -178,7 +210,8 @@ def main() -> None:
                 except BufferGrew as error:
                     parser.error(str(error))
                 searched[0] = 0
-                found, steps = recall(policy, guidance)
+                recalled = recall_over_sets(policy, guidance, sets[0])
+                steps = recalled.pop("steps")
                 share = searched[0] / steps if guidance else 1.0
             row = {
                 "tuples": policy.buffer.steps,
@@ -193,7 +226,7 @@ def main() -> None:
                 "gym_step_rate_steps_s": gym_rate,
                 "over_gym_step_rate": rate / gym_rate,
                 "over_gym_step_rate_one_stream": one / gym_rate,
-                "recall": found,
+                **recalled,
                 "searched_share": share,
             }
             show_row(row, rows, args.json)

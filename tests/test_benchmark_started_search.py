@@ -22,10 +22,28 @@ def test_exact_search_is_all_hits_and_loose_successors_are_not():
     assert loose < 1.0 and searched[0] < steps  # some steps skipped the index, some missed
 
 
+def test_recall_over_sets_pools_independent_sets_and_bounds_their_mean():
+    policy = cheetah_nn2("exact")
+    fill(policy, 2_000)
+    exact = started_search.recall_over_sets(policy, 0, 2)
+    assert exact["recall_sets"] == [1.0, 1.0] and exact["steps"] == 2 * 100 * 200
+    assert exact["recall_low"] == exact["recall_high"] == 1.0
+    with guided(policy, 8, 100.0):
+        loose = started_search.recall_over_sets(policy, 8, 3)
+        alone = started_search.recall(policy, 8)[0]
+    each = loose["recall_sets"]
+    assert len(set(each)) > 1  # other episodes, other misses
+    assert loose["recall_low"] < loose["recall_mean"] == pytest.approx(sum(each) / 3)
+    assert loose["recall_mean"] < loose["recall_high"] <= 1.0
+    assert min(each) <= loose["recall"] <= max(each)
+    assert each[0] == alone  # the first set is the one set measured without --recall-sets
+
+
 @pytest.mark.parametrize(
     ("option", "value"),
     [("--sizes", v) for v in ("abc", "", "100,x", "10")]
-    + [("--settings", v) for v in ("0", "13", "1,x", "")],
+    + [("--settings", v) for v in ("0", "13", "1,x", "")]
+    + [("--recall-sets", v) for v in ("0", "21", "x", "2,3")],
 )
 def test_bad_sizes_and_settings_are_refused_in_one_line(option, value):
     ran = run_script("started_search.py", option, value)
