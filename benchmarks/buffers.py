@@ -216,6 +216,18 @@ def whole_numbers(
     return numbers
 
 
+def whole_number(
+    parser: argparse.ArgumentParser, option: str, text: str, least: int, most: int | None = None
+) -> int:
+    """The one whole number of ``option``'s ``text``; a one-line refusal unless it is one
+    number, from ``least`` (to ``most``).
+    """
+    numbers = whole_numbers(parser, option, text, least, most)
+    if len(numbers) != 1:
+        parser.error(f"{option} takes one whole number, got {text!r}")
+    return numbers[0]
+
+
 def rerun_parser(doc: str, runs: str) -> argparse.ArgumentParser:
     """The options of a script that retrains runs of a committed sweep (``--runs`` default
     ``runs``) into a folder of its own, on a local pool.

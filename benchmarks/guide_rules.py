@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from buffers import ExactTally, cheetah_nn2, fill, guided, whole_numbers
+from buffers import ExactTally, cheetah_nn2, fill, guided, whole_number, whole_numbers
 from nnpolicy.policies import NN2, guided_search
 from nnpolicy.rollout.episodes import TRAIN
 from started_search import BufferGrew, recall, refuse_growth
@@ -160,14 +160,12 @@ def main() -> None:
     parser.add_argument("--efs", default="16,24", help="candidates E of a begun search")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
-    sizes = whole_numbers(parser, "--tuples", args.tuples, 1_000)
-    if len(sizes) != 1:
-        parser.error(f"--tuples takes one buffer size, got {args.tuples!r}")
+    tuples = whole_number(parser, "--tuples", args.tuples, 1_000)
     gaps = numbers(parser, "--gaps", args.gaps, 1.0, 100.0)
     tolerances = numbers(parser, "--tolerances", args.tolerances, -1.0, 100.0)
     efs = whole_numbers(parser, "--efs", args.efs, CANDIDATES, 10_000)
     policy = cheetah_nn2("hnsw")
-    fill(policy, sizes[0])
+    fill(policy, tuples)
     tally = ExactTally(policy, 1e-6)
     try:
         queries, starts = collecting_queries(policy)

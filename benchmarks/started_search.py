@@ -49,7 +49,16 @@ from typing import Any
 
 import numpy as np
 
-from buffers import ExactTally, cheetah_nn2, fill, guided, one_stream, show_row, whole_numbers
+from buffers import (
+    ExactTally,
+    cheetah_nn2,
+    fill,
+    guided,
+    one_stream,
+    show_row,
+    whole_number,
+    whole_numbers,
+)
 from nnpolicy.analysis.stats import RATE, mean_ci
 from nnpolicy.policies import NN2, guided_search
 from nnpolicy.rollout.episodes import EVALUATE, TRAIN
@@ -193,9 +202,7 @@ def main() -> None:
     args = parser.parse_args()
     sizes = whole_numbers(parser, "--sizes", args.sizes, 1_000)
     chosen = whole_numbers(parser, "--settings", args.settings, 1, len(SETTINGS))
-    sets = whole_numbers(parser, "--recall-sets", args.recall_sets, 1, 20)
-    if len(sets) != 1:
-        parser.error(f"--recall-sets takes one whole number, got {args.recall_sets!r}")
+    sets = whole_number(parser, "--recall-sets", args.recall_sets, 1, 20)
     settings = [SETTINGS[n - 1] for n in dict.fromkeys(chosen)]
     policy = cheetah_nn2("hnsw")
     rows: list[dict[str, Any]] = []
@@ -210,7 +217,7 @@ def main() -> None:
                 except BufferGrew as error:
                     parser.error(str(error))
                 searched[0] = 0
-                recalled = recall_over_sets(policy, guidance, sets[0])
+                recalled = recall_over_sets(policy, guidance, sets)
                 steps = recalled.pop("steps")
                 share = searched[0] / steps if guidance else 1.0
             row = {
