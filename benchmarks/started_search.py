@@ -2,19 +2,24 @@
 search, on the Half-Cheetah histories NN-2 meets, at growing buffers, measured in one run.
 
 Usage: python benchmarks/started_search.py [--sizes 100000,1000000] [--settings 1,2,...]
-           [--recall-sets 1] [--json]
+           [--recall-sets 1] [--repeats 3] [--json]
 
 One NN-2 buffer on Sparse Half-Cheetah (the graph index, ``--index hnsw``) is filled with real
-random-action episodes of 200 steps. At each size, one Gymnasium ``HalfCheetah-v5`` is stepped
-for its rate, and then each setting of SETTINGS is measured on the same buffer and graph:
+random-action episodes of 200 steps. At each size, each setting of SETTINGS is measured on the
+same buffer and graph, timed in REPEATS turns (``--repeats N``: N turns), each turn one
+Gymnasium ``HalfCheetah-v5`` stepped 20,000 times for its rate and then the two collections:
   collect_steps_s   NN-2 training collection (100 exploring episodes, one batched query a
                     stream a step, in the streams the policy runs on this machine's cores,
-                    nnpolicy.rollout.streams; the median of 3 collections of the same episodes)
+                    nnpolicy.rollout.streams; the median over the turns of the same episodes)
   collect_steps_s_one_stream   the same episodes in one stream, one batched query a step (the
-                    collection before streams), measured in turns with collect_steps_s
+                    collection before streams), in the same turns
   streams_over_one_stream   collect_steps_s over collect_steps_s_one_stream
-  over_gym_step_rate   collect_steps_s over that size's gym_step_rate_steps_s (and
+  gym_step_rate_steps_s   the Gymnasium environment's median over the turns
+  over_gym_step_rate   collect_steps_s over gym_step_rate_steps_s (and
                     over_gym_step_rate_one_stream: the one stream's)
+  over_gym_step_rate_turns   each turn's streams over that turn's Gymnasium rate
+  over_gym_step_rate_mean, over_gym_step_rate_low, over_gym_step_rate_high   their mean and
+                    its 95% t-interval over the turns
   recall            the share of the steps of 100 evaluation episodes (noise off) whose answer
                     is at the exact nearest distance, each checked against exact search of the
                     same history; with ``--recall-sets N``, of N sets of 100 such episodes
@@ -98,16 +103,22 @@ def refuse_growth(policy: NN2, stored: int, option: str) -> None:
         )
 
 
-def collection_rates(policy: NN2) -> tuple[float, float]:
-    """Median steps/s of ``REPEATS`` collections of the same 100 exploring episodes, in the
-    policy's streams and in one stream (``one_stream``), taken in turns.
+def collection_rates(policy: NN2, repeats: int = REPEATS) -> dict[str, Any]:
+    """Steps/s of ``repeats`` turns, each one Gymnasium ``HalfCheetah-v5`` (20,000 random
+    steps) and then the same 100 exploring episodes collected in the policy's streams and in
+    one stream (``one_stream``): the medians over the turns and each turn's streams over its
+    Gymnasium rate, with their mean and its 95% t-interval over the turns.
 
-    Refuses episodes that differ between the two, and a collection that stored an episode
-    (the next would run on another buffer).
+    The Gymnasium environment is stepped in every turn, beside the collections it divides,
+    because this shared machine's speed drifts by a tenth or more within minutes. Refuses
+    episodes that differ between the two ways, and a collection that stored an episode (the
+    next would run on another buffer).
     """
+    gym: list[float] = []
     rates: tuple[list[float], list[float]] = ([], [])
     stored = policy.buffer.steps
-    for _ in range(REPEATS):
+    for _ in range(repeats):
+        gym.append(gym_step_rate(20_000))
         batches = []
         for way, collected in enumerate(rates):
             with one_stream() if way else contextlib.nullcontext():
@@ -119,7 +130,21 @@ def collection_rates(policy: NN2) -> tuple[float, float]:
             refuse_growth(policy, stored, "--sizes")
         if any(not np.array_equal(a.actions, b.actions) for a, b in zip(*batches, strict=True)):
             raise RuntimeError("the streams ran other episodes than one stream")
-    return float(np.median(rates[0])), float(np.median(rates[1]))
+    rate, one, gym_rate = (float(np.median(r)) for r in (*rates, gym))
+    turns = [r / g for r, g in zip(rates[0], gym, strict=True)]
+    mean, low, high = mean_ci(turns)
+    return {
+        "collect_steps_s": rate,
+        "collect_steps_s_one_stream": one,
+        "streams_over_one_stream": rate / one,
+        "gym_step_rate_steps_s": gym_rate,
+        "over_gym_step_rate": rate / gym_rate,
+        "over_gym_step_rate_one_stream": one / gym_rate,
+        "over_gym_step_rate_turns": turns,
+        "over_gym_step_rate_mean": mean,
+        "over_gym_step_rate_low": low,
+        "over_gym_step_rate_high": high,
+    }
 
 
 def recall(
@@ -198,22 +223,27 @@ def main() -> None:
         default="1",
         help="sets of 100 evaluation episodes each setting's recall is measured on",
     )
+    parser.add_argument(
+        "--repeats",
+        default=str(REPEATS),
+        help="turns of the Gymnasium environment and the two collections each setting is timed in",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     sizes = whole_numbers(parser, "--sizes", args.sizes, 1_000)
     chosen = whole_numbers(parser, "--settings", args.settings, 1, len(SETTINGS))
     sets = whole_number(parser, "--recall-sets", args.recall_sets, 1, 20)
+    repeats = whole_number(parser, "--repeats", args.repeats, 1, 50)
     settings = [SETTINGS[n - 1] for n in dict.fromkeys(chosen)]
     policy = cheetah_nn2("hnsw")
     rows: list[dict[str, Any]] = []
     iteration = 100
     for size in sizes:
         iteration = fill(policy, size, iteration)
-        gym_rate = gym_step_rate(20_000)
         for name, guidance, tolerance, ef, gap in settings:
             with guided(policy, guidance, tolerance, ef, gap) as searched:
                 try:
-                    rate, one = collection_rates(policy)
+                    rates = collection_rates(policy, repeats)
                 except BufferGrew as error:
                     parser.error(str(error))
                 searched[0] = 0
@@ -227,12 +257,7 @@ def main() -> None:
                 "guide_tolerance": tolerance,
                 "guide_ef": ef,
                 "guide_gap": gap,
-                "collect_steps_s": rate,
-                "collect_steps_s_one_stream": one,
-                "streams_over_one_stream": rate / one,
-                "gym_step_rate_steps_s": gym_rate,
-                "over_gym_step_rate": rate / gym_rate,
-                "over_gym_step_rate_one_stream": one / gym_rate,
+                **rates,
                 **recalled,
                 "searched_share": share,
             }

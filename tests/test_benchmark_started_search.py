@@ -43,7 +43,8 @@ def test_recall_over_sets_pools_independent_sets_and_bounds_their_mean():
     ("option", "value"),
     [("--sizes", v) for v in ("abc", "", "100,x", "10")]
     + [("--settings", v) for v in ("0", "13", "1,x", "")]
-    + [("--recall-sets", v) for v in ("0", "21", "x", "2,3")],
+    + [("--recall-sets", v) for v in ("0", "21", "x", "2,3")]
+    + [("--repeats", v) for v in ("0", "51", "x", "2,3")],
 )
 def test_bad_sizes_and_settings_are_refused_in_one_line(option, value):
     ran = run_script("started_search.py", option, value)
@@ -56,8 +57,22 @@ def test_the_streams_and_one_stream_are_timed_on_the_same_episodes(monkeypatch):
     policy = cheetah_nn2("hnsw")
     fill(policy, 2_000)
     assert len(policy.streams_of(100)) == 2
-    in_streams, in_one = started_search.collection_rates(policy)
-    assert in_streams > 0 and in_one > 0
+    rates = started_search.collection_rates(policy, 3)
+    assert rates["collect_steps_s"] > 0 and rates["collect_steps_s_one_stream"] > 0
+
+
+def test_each_turn_divides_its_collection_by_its_own_gymnasium_rate(monkeypatch):
+    gym = iter([10_000.0, 20_000.0, 40_000.0])
+    monkeypatch.setattr(started_search, "gym_step_rate", lambda steps: next(gym))
+    policy = cheetah_nn2("hnsw")
+    fill(policy, 2_000)
+    rates = started_search.collection_rates(policy, 3)
+    turns = rates["over_gym_step_rate_turns"]
+    assert len(turns) == 3 and rates["gym_step_rate_steps_s"] == 20_000.0
+    assert rates["over_gym_step_rate"] == rates["collect_steps_s"] / 20_000.0
+    assert turns[0] > turns[2]  # a turn's own rate, not the median, divides it
+    low, mean, high = (rates[f"over_gym_step_rate_{k}"] for k in ("low", "mean", "high"))
+    assert low < mean < high and mean == pytest.approx(sum(turns) / 3)
 
 
 def test_a_collection_that_stores_an_episode_is_refused_in_one_line():
